@@ -1,0 +1,131 @@
+"""The material library: the one place that knows colours, densities, pot
+life and cure times. User materials come from a JSON or TOML file whose
+top-level keys are material names (the same fields as below)."""
+
+import json
+from dataclasses import dataclass, asdict, field
+
+from .errors import InputError
+
+
+@dataclass(frozen=True)
+class Material:
+    name: str
+    kind: str                 # resin, silicone, plaster, wax
+    color: str                # "#rrggbb", used for drawings, manual and FreeCAD
+    density_g_per_ml: float
+    pot_life_minutes: float   # working time after mixing
+    cure_minutes: float       # time before the next step may touch it
+    dissolvable: bool = False
+    shore: str = ""           # hardness, where the maker states one
+    description: str = ""
+
+    def to_json(self):
+        d = asdict(self)
+        d.pop("name")
+        for k in ("density_g_per_ml", "pot_life_minutes", "cure_minutes"):
+            d[k] = float(d[k])   # one spelling, so files round-trip byte for byte
+        return d
+
+    @classmethod
+    def from_json(cls, name, d):
+        if not isinstance(d, dict):
+            raise InputError(f"material '{name}' is not a table of fields",
+                             "give kind, color, density_g_per_ml, cure_minutes")
+        try:
+            return cls(
+                name=name,
+                kind=str(d.get("kind", "resin")),
+                color=_color(d.get("color", "#808080"), name),
+                density_g_per_ml=float(d.get("density_g_per_ml", 1.1)),
+                pot_life_minutes=float(d.get("pot_life_minutes", 20)),
+                cure_minutes=float(d.get("cure_minutes", 240)),
+                dissolvable=bool(d.get("dissolvable", False)),
+                shore=str(d.get("shore", "")),
+                description=str(d.get("description", "")),
+            )
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"material '{name}' has a bad field ({exc})",
+                             "numbers must be numbers, colour '#rrggbb'") from None
+
+
+def _color(c, name):
+    c = str(c)
+    if len(c) != 7 or c[0] != "#" or any(ch not in "0123456789abcdefABCDEF" for ch in c[1:]):
+        raise InputError(f"material '{name}' has colour {c!r}", "write it as '#rrggbb'")
+    return c.lower()
+
+
+_BUILTIN = [
+    # name, kind, colour, density, pot life, cure, dissolvable, shore, description
+    ("resin_black", "resin", "#222222", 1.10, 20, 240, False, "D80", "rigid polyurethane casting resin, black"),
+    ("resin_white", "resin", "#eeeeee", 1.10, 20, 240, False, "D80", "rigid polyurethane casting resin, white"),
+    ("resin_clear", "resin", "#cfe8f0", 1.12, 30, 1440, False, "D85", "clear epoxy casting resin"),
+    ("silicone_blue", "silicone", "#1f5fbf", 1.08, 30, 240, False, "A20", "platinum-cure silicone, shore A20, blue"),
+    ("silicone_red", "silicone", "#c0282d", 1.08, 30, 240, False, "A20", "platinum-cure silicone, shore A20, red"),
+    ("silicone_green", "silicone", "#2e9e48", 1.08, 30, 240, False, "A20", "platinum-cure silicone, shore A20, green"),
+    ("silicone_yellow", "silicone", "#e8c81e", 1.08, 30, 240, False, "A20", "platinum-cure silicone, shore A20, yellow"),
+    ("silicone_soft_white", "silicone", "#f4f1ea", 1.07, 45, 360, False, "00-30", "soft platinum-cure silicone, shore 00-30"),
+    ("silicone_firm_black", "silicone", "#303030", 1.12, 25, 240, False, "A40", "firm platinum-cure silicone, shore A40"),
+    ("plaster", "plaster", "#f2efe6", 1.60, 10, 60, False, "", "casting plaster (gypsum), mixed about 100:70 with water"),
+    ("beeswax", "wax", "#e0c060", 0.96, 5, 30, True, "", "beeswax: dissolvable fill, melted out after demolding"),
+]
+
+BUILTIN = {row[0]: Material(*row) for row in _BUILTIN}
+
+
+class MaterialLibrary:
+    """Built-in materials plus any the user adds (which may override)."""
+
+    def __init__(self, extra=None):
+        self._m = dict(BUILTIN)
+        for m in (extra or {}).values():
+            self._m[m.name] = m
+
+    def __contains__(self, name):
+        return name in self._m
+
+    def __getitem__(self, name):
+        try:
+            return self._m[name]
+        except KeyError:
+            close = sorted(self._m)
+            raise InputError(f"unknown material '{name}'",
+                             "use one of: " + ", ".join(close)
+                             + " (or add it with --materials FILE)") from None
+
+    def names(self):
+        return sorted(self._m)
+
+    def add(self, m):
+        self._m[m.name] = m
+
+    def load_file(self, path):
+        self._m.update(read_material_file(path))
+        return self
+
+
+def read_material_file(path):
+    """{name: Material} from a JSON or TOML file."""
+    try:
+        with open(path, "rb") as f:
+            raw = f.read()
+    except OSError as exc:
+        raise InputError(f"cannot read material file {path}: {exc.strerror}",
+                         "check the path") from None
+    try:
+        if str(path).lower().endswith(".toml"):
+            import tomllib
+            data = tomllib.loads(raw.decode("utf-8"))
+        else:
+            data = json.loads(raw.decode("utf-8"))
+    except Exception as exc:  # any parse error is the user's file
+        raise InputError(f"material file {path} is not valid JSON/TOML ({exc})",
+                         "fix the syntax; see `stackmold materials --json` for the layout") from None
+    if not isinstance(data, dict):
+        raise InputError(f"material file {path} must map material names to fields",
+                         "see `stackmold materials --json` for the layout")
+    return {name: Material.from_json(name, d) for name, d in data.items()}
+
+
+DEFAULT = MaterialLibrary()

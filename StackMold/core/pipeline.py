@@ -1,0 +1,141 @@
+"""The stages of StackMold as one facade, used by the CLI and by the FreeCAD
+planner object alike:
+
+    parts + materials + options
+      -> load_parts      (exact B-rep or mesh, in the model's own frame)
+      -> make_instance   (mold frame, mid-plane sections, elements, dissolvable fills)
+      -> plan            (steps; proven optimal or best found)   <-> verify
+      -> make_parts      (exact solids: sheets, props, brackets, box, fixtures, inserts)
+      -> write_outputs   (SVG/DXF, STL, STEP, manual, report)
+
+Every stage takes and returns plain values; none imports FreeCAD.
+"""
+
+from dataclasses import dataclass, field, asdict, replace
+from typing import Optional, Union, Sequence
+
+from .errors import ParameterError
+from .progress import NULL
+
+
+@dataclass(frozen=True)
+class Options:
+    """Every user-facing parameter, declared once. FreeCAD planner
+    properties and CLI flags map onto these names."""
+    sheet_thickness: float = 3.0       # mm; also the stock thickness of the sheets
+    direction: tuple = (0.0, 0.0, 1.0)  # cast direction in the model's frame -> mold +Z
+    rotation: Optional[tuple] = None    # 3x3 row-major rotation model->mold; overrides direction
+    layer_offset: float = 0.0          # mm, phase of the layer grid, 0 <= offset < thickness
+    margin: float = 10.0               # mm of sheet wall around the model's footprint
+    scale: float = 1.0                 # applied to meshes (no units in STL/PLY/OBJ)
+    repair: bool = False               # close small holes / fix winding in meshes, and report it
+    eps_len: float = 1e-3
+    eps_area: float = 1e-3
+    chordal_tolerance: float = 0.05    # mm, polygons from exact sections for planning
+    min_feature: float = 0.5           # mm, slivers thinner than this cannot be cut
+    time_limit: float = 10.0           # s, planner
+    # fabrication
+    kerf: float = 0.1                  # mm, laser kerf width (0 = off)
+    clearance: float = 0.5             # mm, alignment box inner clearance
+    bed: tuple = (600.0, 400.0)        # mm, laser bed (stock sheet) size
+    part_spacing: float = 3.0          # mm between nested parts
+    grid_spacing: float = 30.0         # mm, break-away grid
+    grid_mode: str = "engrave"         # engrave | perforate | off
+    vent_diameter: float = 3.0         # mm
+    bracket_width: float = 12.0        # mm
+    laser_preset: str = "default"      # colour preset of the SVG (see fabrication)
+    spillage: float = 0.15             # extra material to mix, fraction
+    materials_file: Optional[str] = None
+
+    def checked(self):
+        t = self.sheet_thickness
+        if not (isinstance(t, (int, float)) and t == t) or t <= 0:
+            raise ParameterError(f"sheet thickness {t} mm is not positive",
+                                 "give a thickness like 3 (mm), the stock you will laser-cut")
+        if not 0 <= self.layer_offset < t:
+            raise ParameterError(f"layer offset {self.layer_offset} mm is outside [0, {t})",
+                                 "give an offset smaller than the sheet thickness")
+        if self.scale <= 0:
+            raise ParameterError(f"scale {self.scale} is not positive", "give e.g. --scale 1000 for metres")
+        if self.time_limit <= 0:
+            raise ParameterError(f"time limit {self.time_limit} s is not positive", "give e.g. --time-limit 10")
+        if self.margin < 0 or self.kerf < 0 or self.clearance < 0:
+            raise ParameterError("margin, kerf and clearance cannot be negative", "use 0 to switch them off")
+        return self
+
+    def with_(self, **kw):
+        return replace(self, **kw)
+
+    def to_json(self):
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(self).items()}
+
+
+@dataclass
+class PartSpec:
+    """One input part. `source` is a file path, BREP text (`BrepText`), an
+    OCP TopoDS_Shape, or a mesh `(vertices Nx3, triangles Mx3)`."""
+    source: object
+    material: str
+    name: str = ""
+
+
+@dataclass(frozen=True)
+class BrepText:
+    text: str
+
+
+@dataclass
+class Brush:
+    """A face-brush region: faces of part `part` (indices in that part's face
+    order), painted `material` to `depth` mm into the part ('depth' mode) or
+    bounded by the brushed contour and its chord ('chord' mode)."""
+    part: int
+    faces: Sequence[int]
+    material: str
+    depth: float = 2.0
+    mode: str = "depth"
+
+
+@dataclass
+class ComponentSpec:
+    """An embedded component placed at `point` on the surface, its axis along
+    `normal` (outward), with kind-specific dimensions."""
+    id: str
+    kind: str
+    point: tuple
+    normal: tuple
+    dims: dict = field(default_factory=dict)
+    clearance: float = 0.2
+
+
+def load_parts(specs, options=Options(), progress=NULL):
+    from . import layering
+    return layering.load_parts(specs, options.checked(), progress)
+
+
+def make_instance(models, brushes=(), components=(), options=Options(), progress=NULL):
+    from . import layering
+    """-> model.Layered (its .instance is what the planner plans)."""
+    return layering.make_instance(models, list(brushes), list(components), options.checked(), progress)
+
+
+def plan(instance, options=Options(), progress=NULL):
+    """-> model.Plan with summary (casts, cures, lower bound, optimal...)."""
+    from . import planner
+    return planner.plan(instance, time_limit=options.time_limit, progress=progress)
+
+
+def verify(plan_):
+    from . import verify as _verify
+    return _verify.verify(plan_)
+
+
+def make_parts(plan_, layered, options=Options(), progress=NULL):
+    """-> fabrication.parts.Mold: every named exact solid of the mold."""
+    from .fabrication import parts
+    return parts.make_parts(plan_, layered, options.checked(), progress)
+
+
+def write_outputs(mold, plan_, options, out_dir, progress=NULL):
+    from .fabrication import outputs
+    return outputs.write_outputs(mold, plan_, options.checked(), out_dir, progress)
