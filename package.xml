@@ -1,0 +1,34 @@
+<?xml version="1.0" encoding="UTF-8" standalone="no" ?>
+<package format="1" xmlns="https://wiki.freecad.org/Package_Metadata">
+  <name>StackMold</name>
+  <description>Turns a multi-material 3D model into a multi-stage laser-cut mold: sheets, props, brackets, alignment box and fixtures as exact solids, the fewest-cast casting plan, laser files (SVG/DXF), print files (STL) and an instruction manual.</description>
+  <version>0.1.0</version>
+  <date>2026-12-14</date>
+  <maintainer email="stackmold@users.noreply.github.com">StackMold developers</maintainer>
+  <license file="LICENSE">LGPL-2.1-or-later</license>
+  <url type="repository" branch="main">https://github.com/stackmold/StackMold</url>
+  <url type="bugtracker">https://github.com/stackmold/StackMold/issues</url>
+  <url type="readme">https://github.com/stackmold/StackMold/blob/main/README.md</url>
+  <icon>resources/icons/StackMold.svg</icon>
+  <freecadmin>0.20.0</freecadmin>
+  <tag>mold</tag>
+  <tag>casting</tag>
+  <tag>laser cutting</tag>
+  <tag>multi-material</tag>
+
+  <content>
+    <workbench>
+      <name>StackMold</name>
+      <classname>StackMoldWorkbench</classname>
+      <subdirectory>./</subdirectory>
+      <icon>resources/icons/StackMold.svg</icon>
+      <freecadmin>0.20.0</freecadmin>
+      <depend type="python">cadquery</depend>
+      <depend type="python">OCP</depend>
+      <depend type="python">shapely</depend>
+      <depend type="python">numpy</depend>
+      <depend type="python">svgwrite</depend>
+      <depend type="python">ezdxf</depend>
+    </workbench>
+  </content>
+</package>
