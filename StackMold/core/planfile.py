@@ -14,7 +14,7 @@ from shapely.geometry import Polygon, MultiPolygon
 from shapely.geometry.polygon import orient
 from shapely.errors import ShapelyError
 
-from .errors import PlanFileError
+from .errors import PlanFileError, InputError
 from .materials import Material, DEFAULT
 from .model import Instance, Layer, Element, Component, Plan, FORMAT, EPS_LEN, EPS_AREA
 
@@ -112,6 +112,8 @@ def _polygon(text, where):
         _fail(where, f"expected a POLYGON, got {g.geom_type}")
     if g.is_empty:
         _fail(where, "empty polygon")
+    if g.has_z or g.has_m:
+        _fail(where, "expected 2D coordinates (x y), found z or m values")
     for x, y in g.exterior.coords:
         if not (math.isfinite(x) and math.isfinite(y)):
             _fail(where, "non-finite coordinate")
@@ -149,7 +151,10 @@ def instance_from_json(d, library=DEFAULT):
             base = library[name].to_json()
             base.update(md)
             md = base
-        mats[name] = Material.from_json(name, md)
+        try:
+            mats[name] = Material.from_json(name, md)
+        except InputError as exc:
+            _fail(f"materials.{name}", exc.cause, exc.fix)
     layers_raw = d.get("layers")
     if not isinstance(layers_raw, list) or not layers_raw:
         _fail("layers", "must be a non-empty list")
@@ -194,7 +199,10 @@ def instance_from_json(d, library=DEFAULT):
         lextra = {kk: v for kk, v in ld.items() if kk not in ("index", "z0", "z1", "elements")}
         layers.append(Layer(k, z0, z1, els, extra=lextra))
     comps = []
-    for i, cd in enumerate(d.get("components", []) or []):
+    comps_raw = d.get("components", []) or []
+    if not isinstance(comps_raw, list):
+        _fail("components", "must be a list of {id, kind, layers}")
+    for i, cd in enumerate(comps_raw):
         w = f"components[{i}]"
         if not isinstance(cd, dict) or not isinstance(cd.get("id"), str):
             _fail(w, "needs an 'id'")
