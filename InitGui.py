@@ -1,4 +1,5 @@
-# StackMold workbench: GUI registration. Heavy imports wait for Initialize().
+# StackMold workbench: GUI registration. FreeCAD runs this file at start-up;
+# everything heavy is imported only when the workbench is first activated.
 import FreeCADGui as Gui
 
 
@@ -7,6 +8,7 @@ class StackMoldWorkbench(Gui.Workbench):
     ToolTip = "Multi-material, multi-stage laser-cut molds and their casting procedure"
 
     def __init__(self):
+        # FreeCAD runs this file in its own namespace: import here, not at the top.
         import StackMold
         self.__class__.Icon = StackMold.icon("StackMold")
 
@@ -15,6 +17,11 @@ class StackMoldWorkbench(Gui.Workbench):
         commands.register()
         self.appendToolbar("StackMold", commands.TOOLBAR)
         self.appendMenu("StackMold", commands.MENU)
+
+    def ContextMenu(self, recipient):
+        import StackMold.gui.commands as commands
+        if recipient == "Tree":
+            self.appendContextMenu("StackMold", commands.TOOLBAR)
 
     def Activated(self):
         pass

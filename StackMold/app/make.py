@@ -1,0 +1,210 @@
+"""Scripting API: make a mold, edit its inputs, add components, export.
+
+    planner = make_mold(doc, [(doc.Body, "resin_black"), (doc.Pad, "silicone_blue")], SheetThickness=3)
+    doc.recompute()
+    add_component(planner, "led5", (0, 0, 20), (0, 0, 1))
+    export(planner, "/tmp/my-mold")
+"""
+
+import FreeCAD
+
+from ..core import pipeline
+from ..core.errors import InputError, ParameterError
+from . import planner_object as po
+from . import children
+
+
+def _check_material(name):
+    from ..core.materials import DEFAULT
+    if not isinstance(name, str) or not name:
+        raise InputError(f"material {name!r} is not a name", "use one of: " + ", ".join(DEFAULT.names()))
+
+
+def make_mold(doc, parts, **params):
+    """A new planner over `parts` = [(document object, material name), ...].
+    Keyword parameters are planner property names (SheetThickness=2,
+    CastDirection=(0, 1, 0), Kerf=0.15, ...). Recompute the document to plan."""
+    parts = list(parts)
+    for entry in parts:
+        if not (isinstance(entry, (tuple, list)) and len(entry) == 2):
+            raise TypeError("parts must be (document object, material name) pairs")
+        _check_material(entry[1])
+    unknown = sorted(set(params) - set(po.PROPERTY_NAMES))
+    if unknown:
+        raise TypeError(f"unknown mold parameter(s) {unknown}; the parameters are: " + ", ".join(po.PROPERTY_NAMES))
+    planner = po.make_planner(doc)
+    planner.Parts = [o for o, _m in parts]
+    planner.Materials = [m for _o, m in parts]
+    for name, value in params.items():
+        set_parameter(planner, name, value)
+    children.ensure_groups(planner)
+    return planner
+
+
+def set_parameter(planner, name, value):
+    """Set one planner property from a plain Python value."""
+    ptype = planner.getTypeIdOfProperty(name)
+    if ptype == "App::PropertyVector" and not isinstance(value, FreeCAD.Vector):
+        value = FreeCAD.Vector(*value)
+    elif ptype == "App::PropertyLength" and isinstance(value, (int, float)):
+        if value < 0:
+            raise ParameterError(f"{name} = {value} mm is negative", f"give {name} a length of 0 or more")
+        value = float(value)
+    setattr(planner, name, value)
+
+
+def assign_material(planner, obj, material):
+    """Give a source part (added to the mold if it is not yet in it) a material."""
+    _check_material(material)
+    parts, mats = list(planner.Parts), list(planner.Materials)
+    mats += [""] * (len(parts) - len(mats))
+    names = [o.Name for o in parts]
+    if obj.Name in names:
+        mats[names.index(obj.Name)] = material
+    else:
+        parts.append(obj)
+        mats.append(material)
+    planner.Parts = parts
+    planner.Materials = mats[:len(parts)]
+
+
+def brush(planner, obj, faces, material, depth=2.0, mode="depth"):
+    """Paint `material` onto faces ('Face3', ...) of one of the mold's parts,
+    `depth` mm into it ('depth' mode) or up to the chord ('chord' mode).
+    Brushing a face again replaces its earlier brush."""
+    _check_material(material)
+    if mode not in ("depth", "chord"):
+        raise ParameterError(f"brush mode '{mode}' is unknown", "use 'depth' or 'chord'")
+    if depth <= 0:
+        raise ParameterError(f"brush depth {depth} mm is not positive", "give a depth like 2 (mm)")
+    if obj.Name not in [o.Name for o in planner.Parts]:
+        raise InputError(f"'{obj.Label}' is not a part of this mold", "assign it a material first")
+    faces = [faces] if isinstance(faces, str) else list(faces)
+    for f in faces:
+        from .convert import face_index
+        face_index(f)
+    rows = [r for r in po.brush_rows(planner) if not (r[0][0].Name == obj.Name and r[0][1] in faces)]
+    rows += [((obj, f), material, float(depth), mode) for f in faces]
+    _set_brushes(planner, rows)
+
+
+def clear_brushes(planner, obj=None):
+    """Remove the brushes of one part, or all of them."""
+    rows = [r for r in po.brush_rows(planner) if obj is not None and r[0][0].Name != obj.Name]
+    _set_brushes(planner, rows)
+
+
+def _set_brushes(planner, rows):
+    # Stored grouped by object (the order FreeCAD reads a LinkSubList back in),
+    # so the per-face lists stay aligned with the faces.
+    rows = sorted(rows, key=lambda r: [o.Name for o in planner.Parts].index(r[0][0].Name))
+    planner.BrushFaces = [(o, sub) for (o, sub), _m, _d, _md in rows]
+    planner.BrushMaterials = [r[1] for r in rows]
+    planner.BrushDepths = [r[2] for r in rows]
+    planner.BrushModes = [r[3] for r in rows]
+    planner.BrushKeys = [f"{o.Name}.{sub}" for (o, sub), _m, _d, _md in rows]
+
+
+def mark_high_fidelity(planner, obj, faces, on=True):
+    faces = [faces] if isinstance(faces, str) else list(faces)
+    cur = [(o, s) for o, s in po.flat_subs(planner.HighFidelityFaces)
+           if not (o.Name == obj.Name and s in faces)]
+    if on:
+        cur += [(obj, f) for f in faces]
+    planner.HighFidelityFaces = cur
+
+
+def add_component(planner, kind, point, normal, **dims):
+    """A fixture for an embedded component of `kind` (led5, switch6,
+    button12, speaker28, box, cylinder) at `point` on the model's surface,
+    its axis along `normal`. Dimensions: Width, Depth, Height, Diameter
+    (0 = the kind's standard size), Clearance, and Id for its name."""
+    if not po.is_planner(planner):
+        raise TypeError("add_component needs a mold (the object make_mold returned)")
+    cid = dims.pop("Id", None) or dims.pop("id", None)
+    return children.make_fixture(planner, kind, tuple(point), tuple(normal), component_id=cid, **dims)
+
+
+def ensure_result(planner):
+    """The planner's in-memory result, planning again if there is none (after
+    opening a file) or the planner is touched."""
+    res = planner.Proxy.result(planner)
+    if res is None or "Touched" in planner.State:
+        planner.touch()
+        planner.Document.recompute()
+        res = planner.Proxy.result(planner)
+    if res is None:
+        raise InputError(f"the mold '{planner.Label}' has no plan: {planner.Status}",
+                         "fix what the status says, then recompute")
+    return res
+
+
+def export(planner, folder, progress=None):
+    """Write the same files as `stackmold build` (laser SVG/DXF, STL, STEP,
+    manual, report) into `folder`; returns the core's build result."""
+    res = ensure_result(planner)
+    out = pipeline.write_outputs(res.mold, res.plan, res.options, folder, progress or po.FreeCADProgress())
+    planner.ExportFolder = str(folder)
+    return out
+
+
+def export_step(planner, path):
+    """One STEP file of the mold's parts as they are in the document."""
+    import Import
+    objs = _mold_objects(planner)
+    Import.export(objs, str(path))
+    return path
+
+
+def export_stl(planner, folder):
+    """One STL per mold part (named by its id) into `folder`."""
+    import os
+    import Mesh
+    import MeshPart
+    os.makedirs(folder, exist_ok=True)
+    written = []
+    for o in _mold_objects(planner):
+        mesh = MeshPart.meshFromShape(Shape=o.Shape, LinearDeflection=0.05, AngularDeflection=0.35)
+        path = os.path.join(str(folder), f"{o.Label}.stl")
+        Mesh.Mesh(mesh).write(path)
+        written.append(path)
+    return written
+
+
+def _mold_objects(planner):
+    objs = [o for o in planner.InList if children.is_mold_child(o) and not o.Shape.isNull()]
+    return sorted(objs, key=lambda o: o.Label)
+
+
+def add_example_parts(doc, name):
+    """The parts of a built-in example (core.examples) as Part features, each
+    with its material in a 'StackMoldMaterial' property; -> [(object, material)]."""
+    from ..core import examples
+    from ..core.occ import shapes
+    from .convert import from_brep
+    ex = examples.get(name)
+    out = []
+    for i, spec in enumerate(ex.parts):
+        src = spec.source
+        text = src.text if isinstance(src, pipeline.BrepText) else shapes.to_brep_text(src)
+        obj = doc.addObject("Part::Feature", (spec.name or f"part{i}").replace(" ", "_"))
+        obj.Label = spec.name or obj.Name
+        obj.Shape = from_brep(text)
+        obj.addProperty("App::PropertyString", "StackMoldMaterial", "StackMold", "Material of this part in a mold")
+        obj.StackMoldMaterial = spec.material
+        out.append((obj, spec.material))
+    return out
+
+
+def make_example_mold(doc, name, **params):
+    """A mold over a built-in example's parts, with the example's thickness
+    unless `params` says otherwise. Components of the example become fixtures."""
+    from ..core import examples
+    ex = examples.get(name)
+    parts = add_example_parts(doc, name)
+    if ex.options is not None:
+        params.setdefault("SheetThickness", ex.options.sheet_thickness)
+    planner = make_mold(doc, parts, **params)
+    for c in ex.components:
+        add_component(planner, c.kind, c.point, c.normal, Id=c.id, **dict(c.dims))
+    return planner

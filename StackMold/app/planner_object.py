@@ -1,0 +1,627 @@
+"""The Planner document object: one mold.
+
+Its inputs are the source parts with their materials, face brushes,
+high-fidelity faces, the fixtures that link to it, and the mold parameters
+(one property per core Options field, in OPTION_PROPERTIES). Its execute()
+calls the core once with all of them, keeps the result in memory, writes the
+read-only outputs (counts, plan JSON, plan text, status) and brings its
+children (sheets, props, brackets, box panels, inserts, fills) in line with
+the result. The children take their shapes from that result in their own
+execute(), which FreeCAD runs after the planner because they link to it.
+
+Adding and removing children, as FreeCAD 0.20.2 behaves (headless and GUI):
+objects removed during a recompute are removed after it, but by name and
+again on later recomputes, so a new object taking a removed one's name gets
+deleted; and objects added during the planner's execute are touched right
+after it (FreeCAD touches every dependent) but are not in that recompute's
+list. So execute() creates the new children (shape set at once) and only
+marks the surplus ones stale; a document observer then removes the stale
+ones and recomputes the new ones when the recompute is over. Nothing is left
+touched or stale, and nothing recomputes from onChanged().
+"""
+
+import time
+from dataclasses import dataclass, field
+
+import FreeCAD
+
+from ..core import pipeline, planfile, describe
+from ..core.errors import StackMoldError, InputError, ParameterError
+from ..core.progress import Progress, Cancelled
+from . import convert
+
+TYPE = "StackMold::Planner"
+PARAM_PATH = "User parameter:BaseApp/Preferences/Mod/StackMold"
+
+_D = pipeline.Options()
+
+# The one table from planner properties to core Options fields:
+# (property, FreeCAD type, group, Options field, default, tooltip).
+# BedWidth/BedHeight are the two halves of Options.bed.
+OPTION_PROPERTIES = (
+    ("SheetThickness", "App::PropertyLength", "Mold", "sheet_thickness", _D.sheet_thickness,
+     "Thickness of the sheet stock: the model is cut into layers of this thickness, one sheet each"),
+    ("CastDirection", "App::PropertyVector", "Mold", "direction", _D.direction,
+     "Direction the material is poured in, in the document frame; it becomes the mold's up"),
+    ("LayerOffset", "App::PropertyLength", "Mold", "layer_offset", _D.layer_offset,
+     "Shifts the layer grid by this much (less than the sheet thickness)"),
+    ("Margin", "App::PropertyLength", "Mold", "margin", _D.margin,
+     "Width of sheet wall kept around the model's footprint"),
+    ("Scale", "App::PropertyFloat", "Input", "scale", _D.scale,
+     "Scale applied to meshes, which carry no units (e.g. 1000 for metres)"),
+    ("Repair", "App::PropertyBool", "Input", "repair", _D.repair,
+     "Close small holes and fix the winding of meshes, reporting what changed"),
+    ("ChordalTolerance", "App::PropertyLength", "Input", "chordal_tolerance", _D.chordal_tolerance,
+     "How closely the planning polygons follow curved section edges"),
+    ("MinFeature", "App::PropertyLength", "Input", "min_feature", _D.min_feature,
+     "Slivers thinner than this cannot be cut and are reported"),
+    ("TimeLimit", "App::PropertyFloat", "Planning", "time_limit", _D.time_limit,
+     "Seconds the planner may search for fewer casts; the best plan found so far is kept"),
+    ("Kerf", "App::PropertyLength", "Laser", "kerf", _D.kerf,
+     "Width the laser burns away; outlines are compensated by half of it (0 = off)"),
+    ("BedWidth", "App::PropertyLength", "Laser", "bed[0]", _D.bed[0],
+     "Width of the laser bed (the stock sheet size)"),
+    ("BedHeight", "App::PropertyLength", "Laser", "bed[1]", _D.bed[1],
+     "Height of the laser bed (the stock sheet size)"),
+    ("PartSpacing", "App::PropertyLength", "Laser", "part_spacing", _D.part_spacing,
+     "Gap between parts nested on one stock sheet"),
+    ("LaserPreset", "App::PropertyString", "Laser", "laser_preset", _D.laser_preset,
+     "Colour convention of the SVG files (default, lightburn, epilog, glowforge)"),
+    ("GridSpacing", "App::PropertyLength", "Sheets", "grid_spacing", _D.grid_spacing,
+     "Spacing of the break-away grid on the sheets"),
+    ("GridMode", "App::PropertyEnumeration", "Sheets", "grid_mode", ("engrave", "perforate", "off"),
+     "Break-away grid: engraved lines, perforated lines, or none"),
+    ("VentDiameter", "App::PropertyLength", "Sheets", "vent_diameter", _D.vent_diameter,
+     "Diameter of the air vents cut over covered compartments"),
+    ("BracketWidth", "App::PropertyLength", "Box", "bracket_width", _D.bracket_width,
+     "Width of the clamps that squeeze the stack"),
+    ("Clearance", "App::PropertyLength", "Box", "clearance", _D.clearance,
+     "Play between the sheets and the alignment box walls"),
+    ("Spillage", "App::PropertyFloat", "Casting", "spillage", _D.spillage,
+     "Extra material to mix for each cast, as a fraction (0.15 = 15 %)"),
+    ("MaterialsFile", "App::PropertyFile", "Casting", "materials_file", "",
+     "Your own materials (JSON or TOML), added to the built-in library"),
+)
+
+# Inputs that are not Options fields.
+INPUT_PROPERTIES = (
+    ("Parts", "App::PropertyLinkList", "Input", "Source parts; a later part overrides earlier ones where they overlap"),
+    ("Materials", "App::PropertyStringList", "Input", "Material of each source part, in the order of Parts"),
+    ("BrushFaces", "App::PropertyLinkSubList", "Brush", "Faces painted with another material"),
+    ("BrushMaterials", "App::PropertyStringList", "Brush", "Material of each brushed face"),
+    ("BrushDepths", "App::PropertyFloatList", "Brush", "Depth (mm) the brushed material reaches into the part, per face"),
+    ("BrushModes", "App::PropertyStringList", "Brush", "'depth' or 'chord', per brushed face"),
+    ("BrushKeys", "App::PropertyStringList", "Brush", "'Object.FaceN' each brush row is for (keeps rows and faces matched)"),
+    ("HighFidelityFaces", "App::PropertyLinkSubList", "Inserts", "Faces reproduced by a printed insert instead of the stair-stepped sheets"),
+)
+
+_OUT = 1 | 8   # read-only in the editor, and changing it does not touch the object
+OUTPUT_PROPERTIES = (
+    ("SheetCount", "App::PropertyInteger", "Number of sheets (layers)"),
+    ("CastCount", "App::PropertyInteger", "Number of casts in the plan"),
+    ("CureCount", "App::PropertyInteger", "Number of cures in the plan"),
+    ("PropCount", "App::PropertyInteger", "Number of props to cut"),
+    ("LowerBound", "App::PropertyInteger", "No plan can have fewer casts than this"),
+    ("Optimal", "App::PropertyBool", "The planner proved the cast count minimal"),
+    ("PlanningTime", "App::PropertyFloat", "Seconds the plan search took"),
+    ("RecomputeTime", "App::PropertyFloat", "Seconds the whole last recompute took"),
+    ("PlanJson", "App::PropertyString", "The plan as stackmold-plan/1 JSON"),
+    ("PlanText", "App::PropertyString", "The plan as numbered instructions"),
+    ("Status", "App::PropertyString", "Outcome of the last recompute, or why it failed and what to do"),
+    ("Warnings", "App::PropertyStringList", "Warnings from slicing (thin slivers, split layers...)"),
+    ("MoldPlacement", "App::PropertyPlacement", "Where the mold frame (cast direction up) sits in the document"),
+    ("ExportFolder", "App::PropertyString", "Folder of the last export"),
+)
+
+OPTION_FOR = {p[0]: p[3] for p in OPTION_PROPERTIES}
+PROPERTY_NAMES = tuple(p[0] for p in OPTION_PROPERTIES) + tuple(p[0] for p in INPUT_PROPERTIES)
+
+
+def is_planner(obj):
+    return obj is not None and getattr(getattr(obj, "Proxy", None), "Type", None) == TYPE
+
+
+def _add(obj, name, ptype, group, tip, attr=0):
+    if name not in obj.PropertiesList:
+        obj.addProperty(ptype, name, group, tip, attr)
+        return True
+    return False
+
+
+def _ensure_properties(obj):
+    """Add whatever properties this object lacks, so files saved by an older
+    version open with the new ones at their defaults."""
+    prefs = FreeCAD.ParamGet(PARAM_PATH)
+    for name, ptype, group, _field, default, tip in OPTION_PROPERTIES:
+        if _add(obj, name, ptype, group, tip):
+            if ptype == "App::PropertyEnumeration":
+                setattr(obj, name, list(default))
+                setattr(obj, name, default[0])
+            elif ptype == "App::PropertyVector":
+                setattr(obj, name, FreeCAD.Vector(*default))
+            elif default is not None:
+                setattr(obj, name, _preference(prefs, name, default))
+    for name, ptype, group, tip in INPUT_PROPERTIES:
+        if _add(obj, name, ptype, group, tip) and name == "BrushKeys":
+            obj.setEditorMode(name, 2)
+    for name, ptype, tip in OUTPUT_PROPERTIES:
+        if _add(obj, name, ptype, "Result", tip, _OUT):
+            obj.setEditorMode(name, 1)
+    if _add(obj, "PartNames", "App::PropertyStringList", "Input",
+            "Names of the parts the Materials list was written for", _OUT):
+        obj.setEditorMode("PartNames", 2)
+        obj.PartNames = [o.Name for o in obj.Parts]
+
+
+def _preference(prefs, name, default):
+    """The user's default from the preferences page, else the core default."""
+    if isinstance(default, bool):
+        return default
+    if isinstance(default, float):
+        v = prefs.GetFloat(name, float("nan"))
+        return default if v != v else v
+    if isinstance(default, str):
+        return prefs.GetString(name, default) or default
+    return default
+
+
+def options_of(obj):
+    """The core Options from the planner's properties (the one mapping)."""
+    kw = {}
+    bed = [None, None]
+    for name, ptype, _group, fieldname, _default, _tip in OPTION_PROPERTIES:
+        v = getattr(obj, name)
+        if ptype == "App::PropertyLength":
+            v = float(v.Value) if hasattr(v, "Value") else float(v)
+        elif ptype == "App::PropertyVector":
+            v = (float(v.x), float(v.y), float(v.z))
+        elif ptype == "App::PropertyFile":
+            v = v or None
+        elif ptype == "App::PropertyFloat":
+            v = float(v)
+        elif ptype == "App::PropertyBool":
+            v = bool(v)
+        else:
+            v = str(v)
+        if fieldname.startswith("bed["):
+            bed[int(fieldname[4])] = v
+        else:
+            kw[fieldname] = v
+    kw["bed"] = tuple(bed)
+    if kw["direction"] == (0.0, 0.0, 0.0):
+        raise ParameterError("the cast direction is the zero vector",
+                             "set CastDirection to the direction you pour in, e.g. (0, 0, 1)")
+    return pipeline.Options(**kw)
+
+
+# ---------------------------------------------------------------- inputs
+
+def flat_subs(linksub):
+    """[(obj, 'Face3'), ...] from a LinkSubList value, in stored order
+    (FreeCAD groups consecutive subelements of one object)."""
+    out = []
+    for o, subs in linksub:
+        if isinstance(subs, str):
+            subs = (subs,)
+        out.extend((o, s) for s in subs)
+    return out
+
+
+def fixtures_of(obj):
+    from .children import is_fixture
+    return sorted((o for o in obj.InList if is_fixture(o)), key=lambda o: o.ComponentId or o.Name)
+
+
+@dataclass
+class Inputs:
+    specs: list
+    brushes: list
+    components: list
+    options: pipeline.Options
+    high_fidelity: list = field(default_factory=list)   # [(part index, [face indices])]
+
+
+def gather_inputs(obj):
+    parts = list(obj.Parts)
+    mats = list(obj.Materials)
+    if not parts:
+        raise InputError("the mold has no source parts",
+                         "select solids or meshes and use New mold, or add them to Parts")
+    if len(mats) != len(parts):
+        raise InputError(f"{len(parts)} parts but {len(mats)} materials",
+                         "assign one material to each part (Assign material)")
+    for o, m in zip(parts, mats):
+        if not m:
+            raise InputError(f"part '{o.Label}' has no material", "assign it one (Assign material)")
+    options = options_of(obj)
+    specs = [convert.part_spec(o, m) for o, m in zip(parts, mats)]
+    index = {o.Name: i for i, o in enumerate(parts)}
+
+    brushes = brushes_of(obj, index)
+
+    comps = []
+    for fx in fixtures_of(obj):
+        comps.append(pipeline.ComponentSpec(
+            id=fx.ComponentId or fx.Name, kind=str(fx.Kind),
+            point=tuple(fx.Point), normal=tuple(fx.Normal),
+            dims=_fixture_dims(fx), clearance=float(fx.Clearance.Value)))
+
+    hf = {}
+    for o, sub in flat_subs(obj.HighFidelityFaces):
+        if o.Name in index:
+            hf.setdefault(index[o.Name], set()).add(convert.face_index(sub))
+    return Inputs(specs, brushes, comps, options, [(p, sorted(fs)) for p, fs in sorted(hf.items())])
+
+
+def brush_rows(obj):
+    """[((object, 'FaceN'), material, depth, mode)] of the planner's brushes.
+    The rows are matched to the faces by BrushKeys, so a face dropped from
+    BrushFaces (its part deleted) drops its own row and no other."""
+    faces = flat_subs(obj.BrushFaces)
+    rows = list(zip(obj.BrushMaterials, obj.BrushDepths, obj.BrushModes))
+    keys = list(obj.BrushKeys)
+    if len(keys) == len(rows):
+        by_key = dict(zip(keys, rows))
+        out = []
+        for o, sub in faces:
+            row = by_key.get(f"{o.Name}.{sub}")
+            if row is None:
+                raise InputError(f"brushed face {o.Label}.{sub} has no brush material",
+                                 "brush it again (Brush material onto faces)")
+            out.append(((o, sub),) + tuple(row))
+        return out
+    if len(rows) != len(faces):
+        raise InputError("the brush lists are out of step (faces, materials, depths, modes)",
+                         "brush the faces again, or clear BrushFaces and the brush lists")
+    return [((o, sub),) + tuple(r) for (o, sub), r in zip(faces, rows)]
+
+
+def brushes_of(obj, index):
+    groups = {}
+    for (o, sub), m, d, mode in brush_rows(obj):
+        if o.Name not in index:
+            raise InputError(f"brushed face {o.Label}.{sub} is not on one of the mold's parts",
+                             "brush faces of the parts listed in Parts")
+        groups.setdefault((index[o.Name], m, float(d), mode), []).append(convert.face_index(sub))
+    return [pipeline.Brush(part=p, faces=sorted(set(fs)), material=m, depth=d, mode=mode)
+            for (p, m, d, mode), fs in groups.items()]
+
+
+def _fixture_dims(fx):
+    from .children import fixture_dims
+    return fixture_dims(fx)
+
+
+# ---------------------------------------------------------------- result
+
+@dataclass
+class PartEntry:
+    part: object        # fabrication MoldPart
+    brep: str
+    digest: str
+
+
+@dataclass
+class Result:
+    layered: object
+    plan: object
+    mold: object
+    options: object
+    verified: object
+    placement: object           # FreeCAD.Placement, mold frame -> document
+    parts: dict                 # part id -> PartEntry (ordered as the core gave them)
+    plan_seconds: float = 0.0
+    timings: dict = field(default_factory=dict)   # seconds per stage of the last recompute
+    notes: list = field(default_factory=list)     # what the user should know beyond warnings
+
+    def entry(self, part_id):
+        return self.parts.get(part_id)
+
+    def fixture_entry(self, component_id):
+        try:
+            from ..core.fabrication.labels import fixture_id
+            fid = fixture_id(component_id)
+        except ImportError:
+            fid = component_id
+        for e in self.parts.values():
+            p = e.part
+            if p.kind == "fixture" and (p.id == fid or p.extra.get("component") == component_id):
+                return e
+        return None
+
+
+_SLICING_FIELDS = ("sheet_thickness", "direction", "rotation", "layer_offset", "margin", "scale",
+                   "repair", "eps_len", "eps_area", "chordal_tolerance", "min_feature", "materials_file")
+
+
+class _Cache:
+    """The stages' last results, so that a change that only affects the
+    laser parts (kerf, bed...) does not slice and search again."""
+
+    def __init__(self):
+        self.layered_key = self.plan_key = None
+        self.layered = self.plan = None
+        self.plan_seconds = 0.0
+
+
+def _key(*items):
+    import json
+    return convert.digest(json.dumps(items, sort_keys=True, default=repr))
+
+
+class FreeCADProgress(Progress):
+    """Core progress onto FreeCAD's progress indicator (status bar in the GUI)."""
+
+    def __init__(self):
+        self.bar = None
+
+    def stage(self, name, total=None):
+        self.close()
+        try:
+            self.bar = FreeCAD.Base.ProgressIndicator()
+            self.bar.start(f"StackMold: {name}", int(total or 0))
+        except Exception:
+            self.bar = None
+
+    def report(self, done, message=""):
+        if self.bar is not None:
+            try:
+                self.bar.next()
+            except Exception:
+                pass
+        return True
+
+    def close(self):
+        if self.bar is not None:
+            try:
+                self.bar.stop()
+            except Exception:
+                pass
+            self.bar = None
+
+
+def compute(inputs, cache=None, progress=None):
+    """Run the core on the inputs; reuse the cache's slicing and plan when
+    their inputs did not change. Result.timings holds seconds per stage."""
+    cache = cache or _Cache()
+    progress = progress or FreeCADProgress()
+    opts = inputs.options.checked()
+    timings = {}
+    clock = [time.perf_counter()]
+
+    def lap(name):
+        now = time.perf_counter()
+        timings[name] = timings.get(name, 0.0) + now - clock[0]
+        clock[0] = now
+
+    try:
+        lkey = _key([convert.spec_digest(s) for s in inputs.specs],
+                    [vars(b) for b in inputs.brushes], [vars(c) for c in inputs.components],
+                    {f: getattr(opts, f) for f in _SLICING_FIELDS})
+        if lkey != cache.layered_key or cache.layered is None:
+            models = pipeline.load_parts(inputs.specs, opts, progress)
+            cache.layered = pipeline.make_instance(models, inputs.brushes, inputs.components, opts, progress)
+            cache.layered_key, cache.plan_key = lkey, None
+        layered = cache.layered
+        lap("slice")
+        pkey = _key(lkey, opts.time_limit)
+        if pkey != cache.plan_key or cache.plan is None:
+            t = time.perf_counter()
+            cache.plan = pipeline.plan(layered.instance, opts, progress)
+            cache.plan_seconds = time.perf_counter() - t
+            cache.plan_key = pkey
+        plan = cache.plan
+        lap("plan")
+        try:
+            verified = pipeline.verify(plan)
+        except ImportError:
+            verified = None
+        lap("verify")
+        mold = pipeline.make_parts(plan, layered, opts, progress)
+        notes = []
+        if inputs.high_fidelity:
+            note = _add_inserts(mold, layered, inputs, opts)
+            if note:
+                notes.append(note)
+        lap("parts")
+    except Cancelled:
+        raise StackMoldError("planning was cancelled", "recompute the mold to plan again")
+    finally:
+        if isinstance(progress, FreeCADProgress):
+            progress.close()
+    parts = {}
+    for p in mold.parts:
+        text = mold.brep(p)
+        parts[p.id] = PartEntry(p, text, convert.digest(text))
+    lap("brep")
+    placement = convert.mold_placement(layered.rotation, layered.translation)
+    res = Result(layered, plan, mold, opts, verified, placement, parts, cache.plan_seconds)
+    res.timings = timings
+    res.notes = notes
+    return res
+
+
+def _add_inserts(mold, layered, inputs, opts):
+    """Printed inserts for the high-fidelity faces, when fabrication offers
+    them; -> a note for the status line when it does not."""
+    try:
+        from ..core.fabrication import inserts
+    except ImportError:
+        inserts = None
+    make = getattr(inserts, "inserts_for_faces", None)
+    if make is None:
+        n = sum(len(f) for _p, f in inputs.high_fidelity)
+        return f"{n} high-fidelity face(s) marked, but this version cannot make printed inserts yet"
+    for part_index, faces in inputs.high_fidelity:
+        mold.parts.extend(make(mold, layered, part_index, faces, opts))
+    return None
+
+
+# ---------------------------------------------------------------- proxy
+
+class Planner:
+    """Proxy of the planner object (App::FeaturePython)."""
+
+    Type = TYPE
+
+    def __init__(self, obj):
+        obj.Proxy = self
+        _ensure_properties(obj)
+        self._runtime()
+
+    def _runtime(self):
+        self._cache = _Cache()
+        self._result = None
+
+    # JSON-safe state: the result is recomputed, the shapes are in the file.
+    def __getstate__(self):
+        return {"type": TYPE, "version": 1}
+
+    def __setstate__(self, state):
+        self._runtime()
+        return None
+
+    dumps = __getstate__
+    loads = __setstate__
+
+    def onDocumentRestored(self, obj):
+        _ensure_properties(obj)
+        self._runtime()
+        vo = getattr(obj, "ViewObject", None) if FreeCAD.GuiUp else None
+        if vo is not None and getattr(vo, "Proxy", None) is None:
+            # Saved without the GUI: give it its view provider now.
+            from ..gui.viewproviders import ViewProviderPlanner
+            ViewProviderPlanner(vo)
+
+    def onChanged(self, obj, prop):
+        # Never recompute here: FreeCAD touches the object and recomputes it.
+        if prop == "Parts":
+            _realign_materials(obj)
+
+    def result(self, obj=None):
+        return getattr(self, "_result", None)
+
+    def execute(self, obj):
+        t0 = time.perf_counter()
+        if not hasattr(self, "_cache"):
+            self._runtime()
+        try:
+            inputs = gather_inputs(obj)
+            t_inputs = time.perf_counter() - t0
+            result = compute(inputs, self._cache)
+        except StackMoldError as exc:
+            # Keep the last good result and children; say what to do.
+            obj.Status = f"Planning failed: {exc}"
+            FreeCAD.Console.PrintError(f"StackMold ({obj.Label}): {exc}\n")
+            return
+        except Exception as exc:
+            obj.Status = f"Internal error: {type(exc).__name__}: {exc}"
+            raise
+        self._result = result
+        result.timings["inputs"] = t_inputs
+        t = time.perf_counter()
+        publish(obj, result)
+        from . import children
+        children.sync(obj, result)
+        result.timings["children"] = time.perf_counter() - t
+        obj.RecomputeTime = time.perf_counter() - t0
+
+
+def _realign_materials(obj):
+    """Keep each part's material when Parts changes under us (a source part
+    deleted from the document drops out of the link list)."""
+    doc = obj.Document
+    if doc is None or doc.Restoring or "PartNames" not in obj.PropertiesList:
+        return
+    names = [o.Name for o in obj.Parts]
+    old, mats = list(obj.PartNames), list(obj.Materials)
+    if names == old:
+        return
+    if len(old) == len(mats) and len(mats) != len(names):
+        by_name = dict(zip(old, mats))
+        obj.Materials = [by_name.get(n, "") for n in names]
+    obj.PartNames = names
+
+
+def publish(obj, result):
+    plan = result.plan
+    sm = plan.summary or {}
+    inst = plan.instance
+    obj.SheetCount = len(inst.layers)
+    obj.CastCount = int(sm.get("casts", plan.count("cast")))
+    obj.CureCount = int(sm.get("cures", plan.count("cure")))
+    obj.PropCount = sum(1 for e in result.parts.values() if e.part.kind == "prop")
+    obj.LowerBound = int(sm.get("lower_bound_casts", 0) or 0)
+    obj.Optimal = bool(sm.get("optimal", False))
+    obj.PlanningTime = float(sm["search_ms"]) / 1000.0 if isinstance(sm.get("search_ms"), (int, float)) \
+        else float(result.plan_seconds)
+    obj.PlanJson = planfile.dumps(plan)
+    obj.PlanText = describe.describe_plan(plan)
+    obj.Warnings = [str(w) for w in result.layered.warnings]
+    obj.MoldPlacement = result.placement
+    status = (f"{obj.SheetCount} sheets, {obj.CastCount} casts, {obj.CureCount} cures"
+              f" ({'proven optimal' if obj.Optimal else 'not proven optimal'}, lower bound {obj.LowerBound})")
+    v = result.verified
+    if v is not None:
+        status += "; verified" if v.ok else f"; VERIFICATION FAILED at step {v.step}: {v.reason}"
+    if obj.Warnings:
+        status += f"; {len(obj.Warnings)} warning(s)"
+    for note in result.notes:
+        status += f"; {note}"
+    obj.Status = status
+
+
+def make_planner(doc, name="Mold"):
+    obj = doc.addObject("App::FeaturePython", name)
+    Planner(obj)
+    if FreeCAD.GuiUp:
+        from ..gui.viewproviders import ViewProviderPlanner
+        ViewProviderPlanner(obj.ViewObject)
+    return obj
+
+
+# ---------------------------------------------------------------- finishing
+
+class _RecomputeObserver:
+    """Finishes what a planner's execute() cannot do during a recompute:
+    removes the children it marked stale, and brings up to date the
+    children it created (FreeCAD touches every dependent right after the
+    planner's execute, and the new ones were not in that recompute's list).
+    So no child is left stale or touched."""
+
+    busy = False
+
+    def slotRecomputedDocument(self, doc):
+        if self.busy:
+            return
+        from .children import is_mold_child, is_group
+        self.busy = True
+        try:
+            for o in list(doc.Objects):
+                if is_mold_child(o) and getattr(o, "Stale", False):
+                    doc.removeObject(o.Name)
+            for o in list(doc.Objects):
+                if "Touched" not in o.State:
+                    continue
+                if is_mold_child(o):
+                    planner = getattr(o, "Planner", None)
+                    if planner is not None and "Touched" not in planner.State and "Invalid" not in planner.State:
+                        o.recompute()
+                        o.purgeTouched()
+                elif is_group(o):
+                    o.purgeTouched()
+        finally:
+            self.busy = False
+
+
+_observer = None
+
+
+def install_observer():
+    global _observer
+    if _observer is None:
+        _observer = _RecomputeObserver()
+        FreeCAD.addDocumentObserver(_observer)
+
+
+install_observer()

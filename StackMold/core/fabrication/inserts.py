@@ -1,0 +1,70 @@
+"""High-fidelity inserts: printed shells that give chosen faces of the
+model their true surface instead of the stair steps of the sheets.
+
+For a list of model faces (mold frame, outward normals): the faces are
+thickened along their normals (the insert's skin) and further by an
+extension so that the shell reaches into every sheet the surface passes;
+the sheets are then subtracted, which leaves the shell with a stair-step
+back that seats on the sheets. The result is printed (STL).
+"""
+
+from ..errors import StackMoldError
+from ..occ import solids as S
+from . import labels as L
+from .parts import MoldPart, KIND_COLORS
+
+THICKNESS = 5.0     # mm of printed skin along the normals
+EXTEND = 10.0       # mm further, so the shell meets every sheet it crosses
+
+
+def make_insert(faces, sheets, thickness=THICKNESS, extend=EXTEND, region=None):
+    """Solid of the insert for OCP `faces`, minus the sheet solids
+    `sheets`; kept inside `region` (a solid, e.g. cavity_region) if given."""
+    if not faces:
+        raise StackMoldError("no faces chosen for the insert", "select the model faces it should copy")
+    shells = []
+    for f in faces:
+        try:
+            shells.append(S.thicken_face(f, thickness + extend))
+        except RuntimeError:
+            raise StackMoldError("a chosen face cannot be thickened into an insert",
+                                 "pick smoother faces, or split the selection") from None
+    body = S.fuse(shells)
+    if region is not None:
+        body = S.common(body, region)
+    if sheets:
+        body = S.cut(body, list(sheets))
+    solids = [s for s in S.solids_of(body) if S.volume(s) > 1e-6]
+    if not solids:
+        raise StackMoldError("the insert is empty: the chosen faces lie where no sheet steps are",
+                             "choose sloped or curved faces inside the mold")
+    return solids[0] if len(solids) == 1 else S.compound(solids)
+
+
+def cavity_region(instance):
+    """The cavities of all layers as prisms: where an insert may be (not
+    in the bracket slots or vents the shell would otherwise reach)."""
+    solids = []
+    for k, layer in enumerate(instance.layers):
+        for f in S.geometry_faces(instance.cavity(k)):
+            solids.extend(S.solids_of(S.prism(f, layer.z0, layer.z1 - layer.z0)))
+    return S.compound(solids)
+
+
+def add_inserts(mold, instance, face_groups, thickness=THICKNESS, extend=EXTEND):
+    """Make one insert per face group and add them to the mold as parts
+    I01, I02...; returns the new parts."""
+    # the cavities are exactly where no sheet is: keeping the shell inside
+    # them is subtracting the sheets (and keeps it out of slots and vents)
+    region = cavity_region(instance)
+    start = len(mold.by_kind("insert"))
+    new = []
+    for i, faces in enumerate(face_groups):
+        shape = make_insert(list(faces), None, thickness, extend, region)
+        n = start + i
+        part = MoldPart(L.insert_id(n), "insert", L.insert_label(n), None, None, KIND_COLORS["insert"],
+                        shape, None, {"faces": len(faces), "thickness": thickness, "extend": extend,
+                                      "volume_mm3": S.volume(shape)})
+        mold.parts.append(part)
+        new.append(part)
+    return new

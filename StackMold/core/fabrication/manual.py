@@ -1,0 +1,354 @@
+"""manual/index.html: the casting procedure for the bench, one page with
+everything inline (no scripts, no external files).
+
+One section per plan step: what to do by engraved id, a drawing of the
+stack after the step (a top view, layers painted bottom to top so the top
+sheet hides what it covers, and a side section through the layers), the
+amounts to mix for casts, and a checklist. Then the cut list, the
+small-part catalog and the time estimate.
+"""
+
+from html import escape
+
+from shapely.geometry import box, LineString, Polygon
+from shapely.ops import unary_union
+
+from . import labels as L
+from .svg import drawing_svg, num
+
+SHEET_FILL = "#e8d9b5"
+PROP_FILL = "#9aa0a8"
+EMPTY_FILL = "#ffffff"
+CAST_STROKE = "#d00000"
+
+CSS = """
+body{font-family:sans-serif;max-width:60em;margin:1em auto;padding:0 1em;color:#222}
+h1{font-size:1.6em}h2{font-size:1.2em;border-bottom:1px solid #ccc;padding-bottom:.2em}
+section.step{margin:1.5em 0;padding:.5em 1em;border:1px solid #ddd;border-radius:6px;page-break-inside:avoid}
+section.step.cast{border-color:#d00000}
+.drawings{display:flex;gap:1em;flex-wrap:wrap;align-items:flex-start}
+.drawings figure{margin:0}.drawings svg{width:22em;height:auto;border:1px solid #eee;background:#fafafa}
+figcaption{font-size:.8em;color:#555}
+table{border-collapse:collapse;font-size:.9em}td,th{border:1px solid #ccc;padding:.2em .5em;text-align:left}
+ul.checklist{list-style:none;padding-left:.5em}ul.checklist li::before{content:"\\2610  "}
+.mix{background:#fff4f0;padding:.4em .8em;border-left:4px solid #d00000}
+.warn{background:#fff8d0;padding:.4em .8em;border-left:4px solid #c0a000}
+.catalog svg{width:100%;height:auto;border:1px solid #eee}
+"""
+
+
+def _h(x):
+    return escape(str(x))
+
+
+def _fmt(x, digits=1):
+    return num(round(float(x), digits))
+
+
+class _Stack:
+    def __init__(self, mold, plan):
+        self.mold = mold
+        self.plan = plan
+        self.inst = plan.instance
+        self.emap = self.inst.element_map()
+        self.sheet_labels = {}
+        for p in mold.by_kind("sheet"):
+            self.sheet_labels.setdefault(p.layer, []).append(p.label)
+
+    def color(self, material):
+        m = self.inst.materials.get(material)
+        return m.color if m else "#888888"
+
+    def top_view(self, h, state, highlight, title):
+        """What you see looking down into the box: each layer only where
+        every sheet and filled compartment above it leaves it open."""
+        inst = self.inst
+        R = inst.outline
+        items = [(R, EMPTY_FILL, "#999999", 1.0, "base")]
+        open_ = R
+        for k in range(min(h, len(inst.layers)) - 1, -1, -1):
+            if open_.is_empty:
+                break
+            layer = inst.layers[k]
+            sheet = R.difference(inst.cavity(k)).intersection(open_)
+            if not sheet.is_empty and sheet.area > 1e-6:
+                items.append((sheet, SHEET_FILL, "#a08850", 1.0, "sheet"))
+            see_through = []
+            for e in layer.elements:
+                vis = e.polygon.intersection(open_)
+                if vis.is_empty or vis.area <= 1e-6:
+                    continue
+                s = state.get(e.id, "empty")
+                if s == "prop":
+                    items.append((vis, PROP_FILL, "#555555", 1.0, "prop"))
+                elif s == "solid":
+                    items.append((vis, self.color(e.material), "#333333", 0.55, "solid"))
+                elif s == "liquid":
+                    items.append((vis, self.color(e.material), "#333333", 0.9, "liquid"))
+                else:
+                    see_through.append(vis)
+            open_ = unary_union(see_through) if see_through else Polygon()
+        for eid in highlight:
+            e = self.emap.get(eid)
+            if e is not None:
+                items.append((e.polygon.boundary, "none", CAST_STROKE, 1.0, "highlight"))
+        from shapely.geometry import Point
+        for v in self.mold.vents:
+            if "blocked_by" not in v and v["layer"] + 1 < h:
+                items.append((Point(v["x"], v["y"]).buffer(v["diameter"] / 2, quad_segs=8),
+                              "#000000", "#000000", 0.8, "vent"))
+        return drawing_svg(items, stroke=0.25, title=title)
+
+    def side_view(self, h, state, highlight, title):
+        """Section through the layers at the height of the highlighted
+        elements (else the outline's middle), seen from the front."""
+        inst = self.inst
+        R = inst.outline
+        minx, miny, maxx, maxy = R.bounds
+        ys = [self.emap[e].polygon.representative_point().y for e in highlight if e in self.emap]
+        y = sum(ys) / len(ys) if ys else 0.5 * (miny + maxy)
+        cut = LineString([(minx - 1, y), (maxx + 1, y)])
+        items = []
+        t_draw = max(inst.sheet_thickness, (maxx - minx) / (3.0 * max(1, len(inst.layers))))
+        for k, layer in enumerate(inst.layers):
+            z0 = k * t_draw
+            row = box(minx, z0, maxx, z0 + t_draw)
+            placed = k < h
+            items.append((row, SHEET_FILL if placed else "#ffffff", "#a08850" if placed else "#cccccc",
+                          1.0 if placed else 0.4, "sheet" if placed else "absent"))
+            for e in layer.elements:
+                seg = e.polygon.intersection(cut)
+                if seg.is_empty:
+                    continue
+                for part in getattr(seg, "geoms", [seg]):
+                    if part.length <= 0:
+                        continue
+                    x0, _, x1, _ = part.bounds
+                    r = box(x0, z0, x1, z0 + t_draw)
+                    s = state.get(e.id, "empty")
+                    if not placed and s == "empty":
+                        items.append((r, "#ffffff", "#dddddd", 0.3, "absent"))
+                    elif s == "prop":
+                        items.append((r, PROP_FILL, "#555555", 1.0, "prop"))
+                    elif s in ("solid", "liquid"):
+                        items.append((r, self.color(e.material), "#333333", 0.55 if s == "solid" else 0.9, s))
+                    else:
+                        items.append((r, EMPTY_FILL, "#777777", 1.0, "empty"))
+                    if e.id in highlight:
+                        items.append((r.boundary, "none", CAST_STROKE, 1.0, "highlight"))
+            items.append(("text", maxx + 1.0, z0 + 0.15 * t_draw, 0.7 * t_draw, L.sheet_label(k)))
+        return drawing_svg(items, stroke=0.2, title=title)
+
+
+def _sheet_list(stack, layers):
+    out = []
+    for k in layers:
+        out.extend(stack.sheet_labels.get(k, [L.sheet_label(k)]))
+    return out
+
+
+def _step_text(stack, st, mold, casts_by_step, fixtures_by_comp):
+    """(title, html paragraphs, checklist items) for one step."""
+    op = st.step.get("op")
+    s = st.step
+    inst = stack.inst
+    paras, checks = [], []
+    if op == "add_sheets":
+        ks = list(range(st.h_before, st.h_after))
+        names = _sheet_list(stack, ks)
+        title = f"Add sheet{'s' if len(ks) > 1 else ''} {', '.join(L.sheet_label(k) for k in ks)}"
+        paras.append(f"Place {len(names)} piece{'s' if len(names) > 1 else ''} on top of the stack, "
+                     f"engraved side up, bottom one first: <b>{_h(', '.join(names))}</b>.")
+        islands = [n for n in names if "." in n]
+        if islands:
+            paras.append(f"Islands {_h(', '.join(islands))} are loose: set each into its hole in the sheet of the same number.")
+        for cid, fx in fixtures_by_comp.items():
+            if any(fx.layers[0] <= k <= fx.layers[1] for k in ks):
+                paras.append(f"Sheets over fixture {_h(L.fixture_label(cid))} have its cut-out; lower them around it.")
+        checks = [f"{n} placed, flush with the box" for n in names]
+    elif op == "remove_sheets":
+        ks = list(range(st.h_before - 1, st.h_after - 1, -1))
+        names = _sheet_list(stack, ks)
+        title = f"Lift sheet{'s' if len(ks) > 1 else ''} {', '.join(L.sheet_label(k) for k in ks)}"
+        paras.append(f"Take off the brackets, then lift <b>{_h(', '.join(names))}</b>, top one first, straight up. "
+                     "Props of those layers stay in place.")
+        checks = [f"{n} lifted" for n in names]
+    elif op in ("insert_prop", "remove_prop"):
+        e = stack.emap.get(s.get("element"))
+        lab = L.prop_label(s.get("element"))
+        k = e.layer if e else "?"
+        if op == "insert_prop":
+            title = f"Insert prop {lab}"
+            paras.append(f"Drop prop <b>{_h(lab)}</b> (layer {k}) into its compartment in sheet "
+                         f"{_h(L.sheet_label(k) if e else '?')}, engraved side up, flat on what is below.")
+            checks = [f"prop {lab} seated flat"]
+        else:
+            title = f"Remove prop {lab}"
+            paras.append(f"Pull prop <b>{_h(lab)}</b> (layer {k}) straight up out of its compartment.")
+            checks = [f"prop {lab} out, compartment clean"]
+    elif op == "cast":
+        c = casts_by_step.get(st.index, {})
+        m = inst.materials.get(s.get("material"))
+        mname = s.get("material")
+        els = s.get("elements", [])
+        h = st.h_before
+        title = f"Cast {mname} into {', '.join(els)}"
+        brackets = [p.label for p in mold.by_kind("bracket") if p.extra.get("stack_height") == h]
+        if brackets:
+            paras.append(f"Clamp the stack of {h} sheet{'s' if h > 1 else ''} with brackets "
+                         f"<b>{_h(', '.join(brackets))}</b>: slide each down its slots, then along until its jaws grip.")
+            checks.append("brackets on, stack squeezed")
+        paras.append(f'<div class="mix">Mix <b>{_fmt(c.get("mix_ml", 0.0), 1)} ml</b> '
+                     f'(<b>{_fmt(c.get("mix_g", 0.0), 1)} g</b>) of <b>{_h(mname)}</b>'
+                     + (f' ({_h(m.description)})' if m and m.description else "")
+                     + f'; that is {_fmt(c.get("volume_ml", 0.0), 2)} ml plus {_fmt(100 * stack.plan_spillage, 0)}% '
+                     f'for spillage. Pot life {_fmt(m.pot_life_minutes if m else 0, 0)} min; '
+                     f'cure {_fmt(m.cure_minutes if m else 0, 0)} min.</div>')
+        layers = sorted({stack.emap[e].layer for e in els if e in stack.emap})
+        paras.append(f"Pour slowly into compartment{'s' if len(els) > 1 else ''} <b>{_h(', '.join(els))}</b> "
+                     f"(layer{'s' if len(layers) > 1 else ''} {_h(', '.join(str(k) for k in layers))}, outlined in red) "
+                     f"until level with the top of sheet {_h(L.sheet_label(h - 1))}.")
+        vents = [v for v in mold.vents if v["cast"] == c.get("cast")]
+        if vents:
+            paras.append(f"{len(vents)} vent hole{'s' if len(vents) > 1 else ''} let the air out "
+                         "(black dots); pour until material shows in each.")
+            checks.append("material showing in every vent")
+        checks = [f"{_fmt(c.get('mix_ml', 0.0), 1)} ml of {mname} mixed and degassed"] + checks + \
+            [f"compartment {e} filled" for e in els]
+    elif op == "cure":
+        minutes = s.get("minutes")
+        title = "Cure"
+        if not isinstance(minutes, (int, float)):
+            minutes = max((inst.materials[x.get("material")].cure_minutes for x in _liquid_casts(stack, st)
+                           if x.get("material") in inst.materials), default=0)
+        paras.append(f"Leave the mold untouched for <b>{_fmt(minutes, 0)} min</b> until the cast is firm.")
+        checks = ["cast firm to the touch"]
+    elif op in ("insert_component", "insert_fixture"):
+        cid = s.get("id")
+        fx = fixtures_by_comp.get(cid)
+        title = f"Insert component {cid}"
+        if fx:
+            paras.append(f"Press component <b>{_h(cid)}</b> ({_h(fx.kind)}) into printed fixture "
+                         f"<b>{_h(L.fixture_label(cid))}</b> and set the fixture into its cut-outs in sheets "
+                         f"{_h(', '.join(L.sheet_label(k) for k in range(fx.layers[0], fx.layers[1] + 1)))}.")
+        else:
+            paras.append(f"Place component <b>{_h(cid)}</b> where the model shows it.")
+        checks = [f"{cid} seated, wires led out"]
+    elif op == "demold":
+        title = "Demold"
+        paras.append("Take off the brackets, lift the sheets from the top, and break the frame pieces away "
+                     "along the engraved grid lines. Pull out the islands.")
+        if mold.by_kind("dissolvable"):
+            paras.append("Melt or dissolve the fill (" + _h(", ".join(sorted({p.material for p in mold.by_kind('dissolvable')})))
+                         + ") out of the part.")
+        paras.append("Trim the vent sprues flush.")
+        checks = ["part out", "sprues trimmed"]
+    else:
+        title = op or "step"
+        paras.append(_h(s))
+    return title, paras, checks
+
+
+def _liquid_casts(stack, st):
+    out = []
+    for s in stack.plan.steps[:st.index]:
+        if s.get("op") == "cast":
+            out.append(s)
+        elif s.get("op") == "cure":
+            out = []
+    return out
+
+
+def manual_html(mold, plan, options, stock_sheets, report, catalog_svg, placements_by_part):
+    stack = _Stack(mold, plan)
+    stack.plan_spillage = options.spillage
+    casts_by_step = {c["step"]: c for c in mold.casts}
+    fixtures_by_comp = dict(sorted(mold.fixtures.items()))
+    counts = report["counts"]
+    tm = report["time"]
+    out = ["<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
+           "<title>StackMold casting manual</title>", f"<style>{CSS}</style>", "</head>", "<body>",
+           "<h1>Casting manual</h1>",
+           f'<p id="summary">{counts["sheets"]} sheets of {_fmt(mold.thickness, 2)} mm, {counts["props"]} props, '
+           f'{counts["casts"]} casts, {counts["cures"]} cures, {len(plan.steps)} steps. '
+           f'Estimated total time <b>{_fmt(tm["total_hours"], 1)} h</b> '
+           f'(laser {_fmt(tm["laser_minutes"], 0)} min, bench {_fmt(tm["bench_minutes"], 0)} min, '
+           f'curing {_fmt(tm["cure_minutes"], 0)} min).</p>']
+    if mold.warnings:
+        out.append('<div class="warn"><b>Check first:</b><ul>' +
+                   "".join(f"<li>{_h(w)}</li>" for w in mold.warnings) + "</ul></div>")
+    # materials to have ready
+    out.append('<h2 id="materials">Materials</h2><table><tr><th>material</th><th>casts</th>'
+               '<th>mix (ml)</th><th>mix (g)</th></tr>')
+    for name, m in report["materials"].items():
+        out.append(f"<tr><td>{_h(name)}</td><td>{m['casts']}</td><td>{_fmt(m['mix_ml'], 1)}</td>"
+                   f"<td>{_fmt(m['mix_g'], 1)}</td></tr>")
+    out.append("</table>")
+    out.append('<h2 id="steps">Steps</h2>')
+    for st in mold.history:
+        op = st.step.get("op")
+        title, paras, checks = _step_text(stack, st, mold, casts_by_step, fixtures_by_comp)
+        highlight = st.step.get("elements", []) if op == "cast" else (
+            [st.step.get("element")] if op in ("insert_prop", "remove_prop") else [])
+        h = st.h_after if op != "remove_sheets" else st.h_before
+        state = st.after
+        n = st.index + 1
+        out.append(f'<section class="step {escape(op or "")}" id="step-{n}" data-op="{escape(op or "")}">')
+        out.append(f"<h3>Step {n}: {_h(title)}</h3>")
+        out.extend(f"<p>{p}</p>" if not p.startswith("<div") else p for p in paras)
+        out.append('<div class="drawings">')
+        out.append(f'<figure class="top">{stack.top_view(h, state, highlight, f"step {n} top view")}'
+                   f"<figcaption>Top view of the stack ({h} sheet{'s' if h != 1 else ''})</figcaption></figure>")
+        out.append(f'<figure class="side">{stack.side_view(h, state, highlight, f"step {n} section")}'
+                   "<figcaption>Section through the layers</figcaption></figure>")
+        out.append("</div>")
+        if checks:
+            out.append('<ul class="checklist">' + "".join(f"<li>{_h(c)}</li>" for c in checks) + "</ul>")
+        out.append("</section>")
+    # cut list
+    out.append('<h2 id="cutlist">Cut list</h2><table><tr><th>label</th><th>part</th><th>stock sheet</th>'
+               "<th>size (mm)</th><th>small</th></tr>")
+    for p in sorted(mold.laser_parts(), key=lambda p: (placements_by_part[p.id].stock, p.id)):
+        pl = placements_by_part[p.id]
+        b = p.profile.geom.bounds
+        out.append(f"<tr><td>{_h(p.label)}</td><td>{_h(p.name)}</td><td>{pl.stock + 1}</td>"
+                   f"<td>{_fmt(b[2] - b[0], 1)} x {_fmt(b[3] - b[1], 1)}</td><td>{'yes' if p.small else ''}</td></tr>")
+    out.append("</table>")
+    printed = mold.print_parts()
+    if printed:
+        out.append('<h2 id="print">Printed parts</h2><ul>' +
+                   "".join(f"<li>{_h(p.label)}: {_h(p.name)} (print/{_h(p.id)}.stl)</li>" for p in printed) + "</ul>")
+    out.append('<h2 id="catalog">Small-part catalog</h2>')
+    out.append(f'<div class="catalog">{catalog_svg}</div>' if catalog_svg else
+               "<p>Every part carries its engraved label.</p>")
+    out.append('<h2 id="time">Time estimate</h2><table>')
+    for k in ("laser_minutes", "bench_minutes", "cure_minutes", "total_minutes"):
+        out.append(f"<tr><td>{_h(k.replace('_', ' '))}</td><td>{_fmt(tm[k], 0)}</td></tr>")
+    out.append("</table>")
+    out.append("</body></html>")
+    return "\n".join(out) + "\n"
+
+
+def catalog_svg(mold, width=180.0, real_mm=False):
+    """Contours and ids of the parts too small to carry a label, laid out
+    in rows (mm), or '' when there are none."""
+    small = [p for p in mold.laser_parts() if p.small]
+    if not small:
+        return ""
+    from shapely import affinity
+    items = []
+    x = y = 0.0
+    row_h = 0.0
+    for p in sorted(small, key=lambda p: p.id):
+        g = p.profile.geom
+        b = g.bounds
+        w, h = b[2] - b[0], b[3] - b[1]
+        if x > 0 and x + w > width:
+            x, y = 0.0, y - row_h - 8.0
+            row_h = 0.0
+        g2 = affinity.translate(g, x - b[0], y - b[1])
+        items.append((g2, "#f4f4f4", "#000000", 1.0, "part"))
+        items.append(("text", x, y - 4.0, 3.0, p.label))
+        x += max(w, 12.0) + 6.0
+        row_h = max(row_h, h)
+    return drawing_svg(items, stroke=0.2, title="small parts", real_mm=real_mm)

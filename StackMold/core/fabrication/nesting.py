@@ -1,0 +1,223 @@
+"""Laser paths of the parts and their placement on bed-sized stock sheets.
+
+Each laser part gives its cut loops (kerf-compensated: the beam runs
+kerf/2 outside the material, so outlines grow and holes shrink, and
+corners on the material side are arcs as the beam rounds them), its
+perforation dashes and its engraving lines. Parts are nested on their
+bounding boxes by a deterministic first-fit-decreasing shelf packing with
+90-degree rotation: tallest parts first, each into the first shelf of the
+first stock sheet where it fits.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+from shapely.geometry import Polygon
+
+from ..errors import ParameterError
+from ..occ import solids as S
+
+
+@dataclass
+class LaserPaths:
+    """In the part's flat frame. A loop is a list of segments:
+    ('line', p0, p1), ('arc', c, r, p0, p1, ccw), ('circle', c, r).
+    Polylines are lists of points."""
+    cut: list = field(default_factory=list)
+    perforate: list = field(default_factory=list)
+    engrave: list = field(default_factory=list)
+    bounds: tuple = (0.0, 0.0, 0.0, 0.0)
+
+
+@dataclass
+class Placement:
+    part_id: str
+    stock: int          # index of the stock sheet, from 0
+    x: float            # lower-left corner of the part's box on the bed
+    y: float
+    rotated: bool       # turned 90 degrees counter-clockwise
+    width: float        # box size as placed
+    height: float
+
+
+@dataclass
+class StockSheet:
+    index: int
+    width: float
+    height: float
+    placements: list = field(default_factory=list)
+    paths: dict = field(default_factory=dict)    # part id -> LaserPaths on the bed
+
+    @property
+    def used_area(self):
+        return sum(p.width * p.height for p in self.placements)
+
+
+def _loop_area(loop):
+    """Signed area of a loop (arcs by their chord plus segment)."""
+    a = 0.0
+    for s in loop:
+        if s[0] == "circle":
+            return math.pi * s[2] ** 2
+        p0, p1 = (s[1], s[2]) if s[0] == "line" else (s[3], s[4])
+        a += p0[0] * p1[1] - p1[0] * p0[1]
+        if s[0] == "arc":
+            sweep = arc_sweep(s)
+            seg = 0.5 * s[2] ** 2 * (sweep - math.sin(sweep))
+            a += 2 * seg if s[5] else -2 * seg
+    return 0.5 * a
+
+
+def arc_sweep(s):
+    """Positive sweep angle (radians) of an arc segment in its direction."""
+    _, c, r, p0, p1, ccw = s
+    a0 = math.atan2(p0[1] - c[1], p0[0] - c[0])
+    a1 = math.atan2(p1[1] - c[1], p1[0] - c[0])
+    d = (a1 - a0) if ccw else (a0 - a1)
+    while d <= 1e-12:
+        d += 2 * math.pi
+    return d
+
+
+def _ring_loop(coords):
+    pts = list(coords)
+    return [("line", tuple(pts[i]), tuple(pts[i + 1])) for i in range(len(pts) - 1)]
+
+
+def part_paths(part, kerf):
+    """LaserPaths of a laser part in its flat frame."""
+    prof = part.profile
+    d = kerf / 2.0
+    loops = None
+    if prof.face is not None:
+        loops = []
+        for f in S.faces_of(prof.face):
+            wires = S.offset_face_wires(f, d)
+            if wires is None:
+                loops = None
+                break
+            for w in wires:
+                segs = S.wire_segments(w)
+                if segs:
+                    loops.append(segs)
+    if loops is None:
+        geom = prof.geom.buffer(d, join_style=1, quad_segs=8) if d > 0 else prof.geom
+        loops = []
+        polys = [geom] if isinstance(geom, Polygon) else list(getattr(geom, "geoms", []))
+        for g in polys:
+            loops.append(_ring_loop(g.exterior.coords))
+            loops.extend(_ring_loop(r.coords) for r in g.interiors)
+    # holes first, the outline last: the part stays put until its holes are cut
+    loops.sort(key=lambda lp: abs(_loop_area(lp)))
+    minx, miny, maxx, maxy = prof.geom.bounds
+    bounds = (minx - d, miny - d, maxx + d, maxy + d)
+    return LaserPaths(loops, [list(ln.coords) for ln in prof.perforate],
+                      [list(ln.coords) for ln in prof.engrave], bounds)
+
+
+def _transform(paths, rotated, dx, dy):
+    def tp(p):
+        x, y = (-p[1], p[0]) if rotated else (p[0], p[1])
+        return (x + dx, y + dy)
+
+    def ts(s):
+        if s[0] == "line":
+            return ("line", tp(s[1]), tp(s[2]))
+        if s[0] == "arc":
+            return ("arc", tp(s[1]), s[2], tp(s[3]), tp(s[4]), s[5])
+        return ("circle", tp(s[1]), s[2])
+
+    return LaserPaths([[ts(s) for s in lp] for lp in paths.cut],
+                      [[tp(p) for p in pl] for pl in paths.perforate],
+                      [[tp(p) for p in pl] for pl in paths.engrave])
+
+
+def nest(parts, kerf, bed, spacing):
+    """Place the laser parts on as few stock sheets as the shelf packing
+    finds. -> [StockSheet] with every part's paths on its bed."""
+    W, H = float(bed[0]), float(bed[1])
+    if W <= 2 * spacing or H <= 2 * spacing:
+        raise ParameterError(f"laser bed {W:g} x {H:g} mm is too small", "give the bed size in mm, e.g. 600x400")
+    items = []
+    for part in parts:
+        pp = part_paths(part, kerf)
+        w = pp.bounds[2] - pp.bounds[0]
+        h = pp.bounds[3] - pp.bounds[1]
+        items.append((part, pp, w, h))
+    items.sort(key=lambda it: (-round(max(it[2], it[3]), 3), -round(min(it[2], it[3]), 3), it[0].id))
+    uw, uh = W - 2 * spacing, H - 2 * spacing
+    sheets = []      # [StockSheet], each with shelves [y, height, x_cursor]
+    shelves = []
+    for part, pp, w, h in items:
+        orients = [(False, w, h), (True, h, w)]
+        if not any(ow <= uw + 1e-9 and oh <= uh + 1e-9 for _, ow, oh in orients):
+            raise ParameterError(
+                f"part {part.label} ({w:.0f} x {h:.0f} mm) does not fit the laser bed ({W:g} x {H:g} mm)",
+                "give a larger bed (--bed), or a smaller margin or model")
+        spot = None
+        for si, sh in enumerate(shelves):
+            for shelf in sh:
+                # prefer the orientation that fits the shelf with the least height waste
+                fits = [(shelf[1] - oh, rot, ow, oh) for rot, ow, oh in orients
+                         if oh <= shelf[1] + 1e-9 and shelf[2] + ow <= uw + 1e-9]
+                if fits:
+                    fits.sort(key=lambda f: (round(f[0], 6), f[1]))
+                    _, rot, ow, oh = fits[0]
+                    spot = (si, shelf, rot, ow, oh)
+                    break
+            if spot:
+                break
+        if spot is None:
+            # a new shelf: lay the part flat (lowest height) where it fits
+            flat = sorted(orients, key=lambda o: (round(o[2], 6), o[0]))
+            for si, sh in enumerate(shelves):
+                top = sum(s[1] + spacing for s in sh)
+                for rot, ow, oh in flat:
+                    if ow <= uw + 1e-9 and top + oh <= uh + 1e-9:
+                        shelf = [top, oh, 0.0]
+                        sh.append(shelf)
+                        spot = (si, shelf, rot, ow, oh)
+                        break
+                if spot:
+                    break
+        if spot is None:
+            sheets.append(StockSheet(len(sheets), W, H))
+            shelves.append([])
+            for rot, ow, oh in sorted(orients, key=lambda o: (round(o[2], 6), o[0])):
+                if ow <= uw + 1e-9 and oh <= uh + 1e-9:
+                    shelf = [0.0, oh, 0.0]
+                    shelves[-1].append(shelf)
+                    spot = (len(sheets) - 1, shelf, rot, ow, oh)
+                    break
+        si, shelf, rot, ow, oh = spot
+        x, y = spacing + shelf[2], spacing + shelf[0]
+        shelf[2] += ow + spacing
+        minx, miny, maxx, maxy = pp.bounds
+        if rot:
+            # (x, y) -> (-y, x): the box's lower-left becomes (-maxy, minx)
+            dx, dy = x + maxy, y - minx
+        else:
+            dx, dy = x - minx, y - miny
+        stock = sheets[si]
+        stock.placements.append(Placement(part.id, si, x, y, rot, ow, oh))
+        stock.paths[part.id] = _transform(pp, rot, dx, dy)
+    return sheets
+
+
+def cut_length(paths):
+    """mm of cutting (loops and perforations) and of engraving."""
+    cut = 0.0
+    for lp in paths.cut:
+        for s in lp:
+            if s[0] == "line":
+                cut += math.dist(s[1], s[2])
+            elif s[0] == "arc":
+                cut += s[2] * arc_sweep(s)
+            else:
+                cut += 2 * math.pi * s[2]
+    for pl in paths.perforate:
+        cut += sum(math.dist(pl[i], pl[i + 1]) for i in range(len(pl) - 1))
+    eng = 0.0
+    for pl in paths.engrave:
+        eng += sum(math.dist(pl[i], pl[i + 1]) for i in range(len(pl) - 1))
+    return cut, eng

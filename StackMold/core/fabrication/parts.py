@@ -1,0 +1,862 @@
+"""Every physical part of the mold as an exact solid in the mold frame,
+with the flat profile the laser cuts (or None for printed/cast parts).
+
+Sheets S_k = R - C_k (minus vents, bracket slots and fixture cut-outs),
+one part per piece; props (element shrunk by kerf/2); dissolvable fills;
+brackets (C-clamps sized to each cast's stack); the finger-jointed
+alignment box; fixtures for embedded components.
+
+Profiles live in the part's own flat frame: sheets and props in mold xy,
+vertical plates (box walls, brackets) in their plate coordinates. The
+exact OCP face is kept next to the shapely geometry so arcs stay arcs.
+"""
+
+import math
+from dataclasses import dataclass, field
+from typing import Optional
+
+from shapely.geometry import Polygon, MultiPolygon, LineString, MultiLineString, Point, box
+from shapely.ops import unary_union, polylabel
+from shapely.prepared import prep
+
+from ..errors import StackMoldError
+from ..progress import NULL, Cancelled
+from ..occ import solids as S
+from . import labels as L
+from .fixtures import make_fixture
+
+KIND_COLORS = {
+    "sheet": "#c8a878", "prop": "#9aa0a8", "bracket": "#7a5a3a", "box_base": "#d9c9a3",
+    "box_wall": "#d9c9a3", "fixture": "#3a9a4a", "insert": "#5a7ac0",
+}
+LABEL_HEIGHTS = (5.0, 3.5, 2.5, 1.5)   # mm, tried largest first
+SMALL_TEXT = 1.8                       # mm, the second engraved line on sheets
+HOOK = 6.0                             # mm, bracket jaw reach beyond its stem
+JAW = 5.0                              # mm, bracket jaw height
+PERFORATION = (3.0, 2.0)               # mm cut, mm bridge
+
+
+@dataclass
+class Profile:
+    """What the laser sees: the region to cut out (shapely, flat frame),
+    its exact face when there is one, and lines to engrave or perforate."""
+    geom: object
+    face: object = None
+    engrave: list = field(default_factory=list)
+    perforate: list = field(default_factory=list)
+    thickness: float = 3.0
+
+    @property
+    def exact(self):
+        return self.face is not None
+
+
+@dataclass
+class MoldPart:
+    id: str
+    kind: str              # sheet prop bracket box_base box_wall fixture insert dissolvable
+    label: str
+    layer: Optional[int]
+    material: Optional[str]
+    color: str
+    shape: object          # OCP TopoDS_Shape in the mold frame
+    profile: Optional[Profile] = None
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def name(self):
+        return L.part_name(self)
+
+    @property
+    def laser(self):
+        return self.profile is not None
+
+    @property
+    def small(self):
+        return bool(self.extra.get("small"))
+
+
+@dataclass
+class Mold:
+    parts: list
+    thickness: float
+    outline: object
+    casts: list = field(default_factory=list)      # one dict per cast (see _casts)
+    vents: list = field(default_factory=list)
+    stack_heights: list = field(default_factory=list)
+    fixtures: dict = field(default_factory=dict)   # component id -> Fixture
+    warnings: list = field(default_factory=list)
+    history: list = field(default_factory=list)    # StackState per plan step
+    _brep: dict = field(default_factory=dict, repr=False)
+
+    def part(self, pid):
+        for p in self.parts:
+            if p.id == pid:
+                return p
+        raise KeyError(pid)
+
+    def by_kind(self, *kinds):
+        return [p for p in self.parts if p.kind in kinds]
+
+    def laser_parts(self):
+        return [p for p in self.parts if p.profile is not None]
+
+    def print_parts(self):
+        return [p for p in self.parts if p.kind in ("fixture", "insert")]
+
+    def sheets_of_layer(self, k):
+        return [p for p in self.parts if p.kind == "sheet" and p.layer == k]
+
+    def brep(self, part):
+        """BREP text of the part's solid (what FreeCAD's Part feature loads)."""
+        if isinstance(part, str):
+            part = self.part(part)
+        if part.id not in self._brep:
+            self._brep[part.id] = S.brep_text(part.shape)
+        return self._brep[part.id]
+
+
+# ------------------------------------------------------------ plan replay
+
+@dataclass
+class StackState:
+    index: int
+    step: dict
+    h_before: int
+    h_after: int
+    before: dict      # element id -> empty | prop | liquid | solid
+    after: dict
+
+
+def stack_history(plan):
+    """The stack height and every element's state around each step."""
+    state = {e.id: "empty" for e in plan.instance.elements()}
+    h = 0
+    out = []
+    for i, step in enumerate(plan.steps):
+        before, hb = dict(state), h
+        op = step.get("op")
+        if op in ("add_sheets", "remove_sheets"):
+            h = int(step.get("to", h))
+        elif op == "insert_prop":
+            state[step["element"]] = "prop"
+        elif op == "remove_prop":
+            state[step["element"]] = "empty"
+        elif op == "cast":
+            for eid in step.get("elements", []):
+                state[eid] = "liquid"
+        elif op == "cure":
+            for eid, s in state.items():
+                if s == "liquid":
+                    state[eid] = "solid"
+        out.append(StackState(i, step, hb, h, before, dict(state)))
+    return out
+
+
+# ----------------------------------------------------------------- helpers
+
+def _polys(geom):
+    if geom is None or geom.is_empty:
+        return []
+    if isinstance(geom, Polygon):
+        return [geom]
+    return [g for g in getattr(geom, "geoms", []) if isinstance(g, Polygon) and not g.is_empty]
+
+
+def _lines(geom):
+    if geom is None or geom.is_empty:
+        return []
+    if isinstance(geom, LineString):
+        return [geom]
+    out = []
+    for g in getattr(geom, "geoms", []):
+        out.extend(_lines(g))
+    return out
+
+
+def place_label(region, text, heights=LABEL_HEIGHTS, pad=0.8, prefer=None):
+    """Engraving strokes of `text` inside `region` (largest height that
+    fits) and the box it takes, or (None, None) when nothing fits.
+    Tries the preferred point, the pole of inaccessibility of the largest
+    pieces, then a scan of the region, lowest row first."""
+    import numpy as np
+    import shapely
+    if region is None or region.is_empty:
+        return None, None
+    inner = region.buffer(-pad, join_style=2)
+    if inner.is_empty:
+        return None, None
+    shapely.prepare(inner)
+    pieces = sorted(_polys(inner), key=lambda g: -g.area)
+    minx, miny, maxx, maxy = inner.bounds
+    for h in heights:
+        w, _ = L.text_size(text, h)
+        if maxx - minx < w or maxy - miny < h:
+            continue
+        xs, ys = [], []
+        if prefer is not None:
+            xs.append(prefer[0] - w / 2)
+            ys.append(prefer[1] - h / 2)
+        for g in pieces[:3]:
+            if g.area < w * h:
+                continue
+            c = polylabel(g, tolerance=0.1)
+            xs.append(c.x - w / 2)
+            ys.append(c.y - h / 2)
+        step = max(h / 2, (maxx - minx) / 40, (maxy - miny) / 40)
+        gx = np.arange(minx, maxx - w + 1e-9, step)
+        gy = np.arange(miny, maxy - h + 1e-9, step)
+        if len(gx) and len(gy):
+            yy, xx = np.meshgrid(gy, gx, indexing="ij")
+            xs = np.concatenate([np.asarray(xs, float), xx.ravel()])
+            ys = np.concatenate([np.asarray(ys, float), yy.ravel()])
+        else:
+            xs, ys = np.asarray(xs, float), np.asarray(ys, float)
+        if not len(xs):
+            continue
+        boxes = shapely.box(xs, ys, xs + w, ys + h)
+        ok = np.flatnonzero(shapely.contains(inner, boxes))
+        if len(ok):
+            i = int(ok[0])
+            x, y = float(xs[i]), float(ys[i])
+            return L.text_strokes(text, h, x, y), box(x, y, x + w, y + h)
+    return None, None
+
+
+def _grid_lines(piece, spacing, keep_out):
+    """Break-away lines of the frame piece: a grid clipped to the piece,
+    clear of its edges, slots, vents and label."""
+    if spacing <= 0:
+        return []
+    area = piece.buffer(-1.0, join_style=2)
+    if keep_out is not None and not keep_out.is_empty:
+        area = area.difference(keep_out)
+    if area.is_empty:
+        return []
+    minx, miny, maxx, maxy = piece.bounds
+    lines = []
+    x = math.floor(minx / spacing + 1) * spacing
+    while x < maxx:
+        lines.append(LineString([(x, miny - 1), (x, maxy + 1)]))
+        x += spacing
+    y = math.floor(miny / spacing + 1) * spacing
+    while y < maxy:
+        lines.append(LineString([(minx - 1, y), (maxx + 1, y)]))
+        y += spacing
+    out = []
+    for ln in lines:
+        out.extend(s for s in _lines(ln.intersection(area)) if s.length > 2.0)
+    return out
+
+
+def _dashes(lines, cut, gap):
+    out = []
+    for ln in lines:
+        d = 0.0
+        while d < ln.length:
+            e = min(d + cut, ln.length)
+            if e - d > 0.2:
+                from shapely.ops import substring
+                out.append(substring(ln, d, e))
+            d = e + gap
+    return out
+
+
+def _same_piece(face, geom_pieces, used):
+    """The shapely piece that matches the OCP face (bbox and area)."""
+    b = S.bbox(face)
+    a = S.area(face)
+    best, best_d = None, None
+    for i, g in enumerate(geom_pieces):
+        if i in used:
+            continue
+        gb = g.bounds
+        d = abs(gb[0] - b[0]) + abs(gb[1] - b[1]) + abs(gb[2] - b[3]) + abs(gb[3] - b[4])
+        d += abs(g.area - a) / max(a, 1.0)
+        if best_d is None or d < best_d:
+            best, best_d = i, d
+    return best, best_d
+
+
+def _element_face(e):
+    if e.brep:
+        faces = S.faces_from_brep(e.brep)
+        if faces:
+            return faces[0] if len(faces) == 1 else S.compound(faces)
+    return S.polygon_face(e.polygon)
+
+
+def _cavity_faces(layer, min_feature=0.5):
+    """Faces to cut out of the outline for layer's cavity, and whether any
+    of them is exact (curved edges kept).
+
+    Straight-edged elements are as exact as their polygons, so they are
+    merged in shapely; curved faces are kept as they are. Polygon elements
+    filling a hole of a curved face (a dissolvable fill inside the object)
+    close that hole instead of being cut against the curve: the near-
+    coincident edges of a curve and its chords are slow and leave slivers.
+    """
+    curved, polygonal = [], []
+    have_brep = any(e.brep for e in layer.elements)
+    if have_brep:
+        for e in layer.elements:
+            fs = S.faces_from_brep(e.brep) if e.brep else []
+            if fs and not all(S.is_polygonal(f) for f in fs):
+                curved.extend(fs)
+            else:
+                polygonal.append(e.polygon)
+    elif layer.cavity_brep:
+        fs = S.faces_from_brep(layer.cavity_brep)
+        if fs:
+            return fs, not all(S.is_polygonal(f) for f in fs), []
+        polygonal = [e.polygon for e in layer.elements]
+    else:
+        polygonal = [e.polygon for e in layer.elements]
+    if not curved:
+        u = unary_union(polygonal) if polygonal else Polygon()
+        return [S.polygon_face(g) for g in _polys(u)], False, []
+    poly_union = unary_union(polygonal) if polygonal else Polygon()
+    filled, islands, tools = [], [], []
+    for f in curved:
+        inners = S.inner_wires(f)
+        keep = []
+        for w in inners:
+            pts = S.wire_points(w, 0.05)
+            ring = Polygon(pts) if len(pts) >= 3 else Polygon()
+            if not ring.is_valid:
+                ring = ring.buffer(0)
+            if (not ring.is_empty and not poly_union.is_empty
+                    and ring.intersection(poly_union).area > 0.01 * ring.area):
+                filled.append(ring)
+                # what the fill leaves of the hole is sheet again (an island)
+                islands += [g for g in _polys(ring.difference(poly_union)) if not _sliver(g, min_feature)]
+            else:
+                keep.append(w)
+        tools.append(S.face_from_wires(f, S.outer_wire(f), keep) if len(keep) < len(inners) else f)
+    if filled:
+        cover = unary_union(filled).buffer(0.1, join_style=2)
+        polygonal = [g for g in polygonal if not cover.contains(g)]
+    if polygonal:
+        tools += [S.polygon_face(g) for g in _polys(unary_union(polygonal))]
+    return tools, True, [S.polygon_face(g) for g in islands]
+
+
+def _check(progress, done, message):
+    if progress.report(done, message) is False:
+        raise Cancelled(message)
+
+
+# --------------------------------------------------------------- the build
+
+class _Builder:
+    def __init__(self, plan, layered, options, progress):
+        self.plan = plan
+        self.inst = plan.instance
+        self.layered = layered
+        self.o = options
+        self.progress = progress or NULL
+        self.t = float(self.inst.sheet_thickness)
+        self.R = self.inst.outline
+        self.emap = self.inst.element_map()
+        self.cav = [self.inst.cavity(k) for k in range(len(self.inst.layers))]
+        self.warnings = []
+        self.history = stack_history(plan)
+        self.sheet_holes = {k: [] for k in range(len(self.inst.layers))}    # shapely
+        self.sheet_hole_faces = {k: [] for k in range(len(self.inst.layers))}
+        self.prop_vents = {}         # element id -> [(x, y)]
+        self.vents = []
+
+    # -- vents ---------------------------------------------------------
+    def _vents(self):
+        o, inst = self.o, self.inst
+        r = o.vent_diameter / 2
+        n = len(inst.layers)
+        seen = set()
+        cast_no = 0
+        for st in self.history:
+            if st.step.get("op") != "cast":
+                continue
+            cast_no += 1
+            h = st.h_before
+            listed = set(st.step.get("elements", []))
+            for eid in st.step.get("elements", []):
+                e = self.emap.get(eid)
+                if e is None or e.layer + 1 >= min(h, n):
+                    continue
+                k = e.layer
+                filled = [x.polygon for x in inst.layers[k + 1].elements
+                          if st.before.get(x.id) in ("prop", "solid")]
+                open_above = self.cav[k + 1].difference(unary_union(filled)) if filled else self.cav[k + 1]
+                ceiling = e.polygon.difference(open_above)
+                for piece in sorted(_polys(ceiling), key=lambda g: (round(g.bounds[1], 3), round(g.bounds[0], 3))):
+                    if piece.area <= max(inst.eps_area, 0.05):
+                        continue
+                    pt = polylabel(piece, tolerance=0.05)
+                    # a ceiling narrower than the vent is a rim along the
+                    # opening above: the air slips out there, and a hole
+                    # would cut into the compartment's wall
+                    if piece.boundary.distance(pt) < r:
+                        continue
+                    key = (round(pt.x, 3), round(pt.y, 3), k)
+                    if key in seen:
+                        continue
+                    seen.add(key)
+                    self._vent_pipe(cast_no, e, pt, h, listed, st.before, r)
+
+    def _vent_pipe(self, cast_no, e, pt, h, listed, state, r):
+        through, blocked = [], None
+        for j in range(e.layer + 1, min(h, len(self.inst.layers))):
+            if not self.cav[j].contains(pt):
+                through.append(("sheet", j))
+                continue
+            hit = next((x for x in self.inst.layers[j].elements if x.polygon.contains(pt)), None)
+            if hit is None:
+                through.append(("sheet", j))     # on a cavity edge: treat as sheet
+                continue
+            s = state.get(hit.id)
+            if s == "prop":
+                through.append(("prop", hit.id))
+                continue
+            if hit.id in listed:
+                break                            # opens into the same pour
+            blocked = hit.id
+            break
+        vent = {"cast": cast_no, "element": e.id, "layer": e.layer,
+                "x": round(pt.x, 4), "y": round(pt.y, 4), "diameter": self.o.vent_diameter,
+                "through": [f"{a}:{b}" for a, b in through]}
+        if blocked:
+            vent["blocked_by"] = blocked
+            self.warnings.append(f"vent over {e.id} (cast {cast_no}) would open into {blocked}; "
+                                 f"drill it by hand after that cast or reorient the model")
+            self.vents.append(vent)
+            return
+        self.vents.append(vent)
+        circle = Point(pt.x, pt.y).buffer(r, quad_segs=16)
+        for kind, ref in through:
+            if kind == "sheet":
+                self.sheet_holes[ref].append(circle)
+                self.sheet_hole_faces[ref].append(S.circle_face(pt.x, pt.y, r))
+            else:
+                self.prop_vents.setdefault(ref, []).append((pt.x, pt.y))
+
+    # -- bracket slots -------------------------------------------------
+    def _slots(self):
+        o, t = self.o, self.t
+        minx, miny, maxx, maxy = self.R.bounds
+        foot = unary_union([c for c in self.cav if not c.is_empty])
+        fminx, fminy, fmaxx, fmaxy = foot.bounds if not foot.is_empty else (minx, miny, maxx, maxy)
+        keep = self.R.buffer(-0.8, join_style=2).difference(foot.buffer(1.0, join_style=2))
+        pkeep = prep(keep)
+        w = o.bracket_width
+        clr = o.clearance
+        slot_len = w + HOOK + clr
+        span = slot_len + HOOK            # slot plus the jaw resting beyond it
+        self.slots = []
+        sides = [  # name, start, along, inward, length, gap to the model
+            ("bottom", (minx, miny), (1, 0), (0, 1), maxx - minx, fminy - miny),
+            ("right", (maxx, miny), (0, 1), (-1, 0), maxy - miny, maxx - fmaxx),
+            ("top", (maxx, maxy), (-1, 0), (0, -1), maxx - minx, maxy - fmaxy),
+            ("left", (minx, maxy), (0, -1), (1, 0), maxy - miny, fminx - minx),
+        ]
+        for name, start, u, nin, length, gap in sides:
+            if gap < t + clr + 2.0:
+                self.warnings.append(f"no room for brackets on the {name} side ({gap:.1f} mm of margin); "
+                                     f"give a margin of at least {t + clr + 3:.0f} mm")
+                continue
+            count = max(1, int(math.ceil(length / 100.0)))
+            inset = min(gap / 2, max(t, 5.0))
+            for i in range(count):
+                mid = length * (i + 0.5) / count
+                a = mid - span / 2
+                if a < 2.0 or a + span > length - 2.0:
+                    continue
+                cx = start[0] + u[0] * a + nin[0] * inset
+                cy = start[1] + u[1] * a + nin[1] * inset
+                ex, ey = cx + u[0] * slot_len, cy + u[1] * slot_len
+                half = (t + clr) / 2
+                corners = [(cx + nin[0] * s * half, cy + nin[1] * s * half) for s in (-1, 1)]
+                rect = Polygon([corners[0], corners[1],
+                                (corners[1][0] + u[0] * slot_len, corners[1][1] + u[1] * slot_len),
+                                (corners[0][0] + u[0] * slot_len, corners[0][1] + u[1] * slot_len)])
+                rect = Polygon(rect.exterior.coords) if rect.is_valid else rect.buffer(0)
+                jaw_end = (cx + u[0] * span, cy + u[1] * span)
+                reach = LineString([(cx, cy), jaw_end]).buffer(half, cap_style=2)
+                if not pkeep.contains(reach):
+                    self.warnings.append(f"bracket {len(self.slots) + 1} on the {name} side left out: "
+                                         f"the model comes too close to the outline there")
+                    continue
+                self.slots.append({"side": name, "start": (cx, cy), "u": u, "inward": nin,
+                                   "rect": rect})
+        if not self.slots:
+            self.warnings.append("the mold has no brackets; clamp the stack by hand")
+        self.slot_geom = unary_union([s["rect"] for s in self.slots]) if self.slots else Polygon()
+        self.slot_faces = [S.polygon_face(s["rect"]) for s in self.slots]
+
+    # -- fixtures ------------------------------------------------------
+    def _fixtures(self):
+        self.fixtures = {}
+        self.cutouts = {k: [] for k in range(len(self.inst.layers))}
+        specs = {c.id: c for c in (self.layered.components if self.layered else [])}
+        planned = {c.id for c in self.inst.components}
+        for cid in sorted(set(specs) | planned):
+            spec = specs.get(cid)
+            if spec is None:
+                self.warnings.append(f"component {cid} has no placement (point, normal); "
+                                     "its fixture is not made")
+                continue
+            fx = make_fixture(spec, self.inst, L.fixture_id(cid))
+            self.fixtures[cid] = fx
+            for k, poly in fx.cutouts.items():
+                self.cutouts[k].append(poly)
+
+    # -- sheets --------------------------------------------------------
+    def _sheets(self, parts):
+        o, t, inst = self.o, self.t, self.inst
+        r_face = S.polygon_face(self.R)
+        n = len(inst.layers)
+        for k, layer in enumerate(inst.layers):
+            holes = self.sheet_holes[k] + self.cutouts[k]
+            geom = self.R.difference(self.cav[k])
+            extra_holes = unary_union(holes + [self.slot_geom]) if (holes or self.slots) else Polygon()
+            if not extra_holes.is_empty:
+                geom = geom.difference(extra_holes)
+            plain = self.R.difference(self.cav[k])
+            holes_area = plain.area - geom.area
+            # the solid has true circles: count a vent wholly in the sheet as pi r^2
+            for c in self.sheet_holes[k]:
+                if c.within(plain):
+                    holes_area += math.pi * (o.vent_diameter / 2) ** 2 - c.area
+            pieces = [g for g in _polys(geom) if not _sliver(g, o.min_feature)]
+            faces, exact, islands = _cavity_faces(layer, o.min_feature)
+            hole_tools = self.sheet_hole_faces[k] + self.slot_faces + \
+                [S.polygon_face(c) for c in self.cutouts[k]]
+            face_pieces = []
+            try:
+                if islands:
+                    res = S.compound(S.faces_of(S.cut(r_face, faces)) + islands)
+                    res = S.cut(res, hole_tools)
+                else:
+                    res = S.cut(r_face, faces + hole_tools)
+                res = S.unify(res)
+                # slivers between an exact edge and its polygon neighbour are
+                # thinner than anything the laser can cut: they are cavity
+                face_pieces = [f for f in S.faces_of(res) if not _sliver_face(f, o.min_feature)]
+            except Exception:
+                face_pieces = []
+            matched = {}
+            if len(face_pieces) == len(pieces):
+                used = set()
+                for f in face_pieces:
+                    i, d = _same_piece(f, pieces, used)
+                    if i is None or d > 0.5 + 2 * o.chordal_tolerance:
+                        matched = {}
+                        break
+                    used.add(i)
+                    matched[i] = f
+            if not matched and pieces:
+                if face_pieces:
+                    self.warnings.append(f"sheet {L.sheet_label(k)}: exact profile did not match "
+                                         "its polygon; cut from the polygon")
+                exact = False
+            border = self.R.exterior
+            order = sorted(range(len(pieces)), key=lambda i: (
+                0 if pieces[i].distance(border) < 1e-6 else 1, -round(pieces[i].area, 3) if
+                pieces[i].distance(border) < 1e-6 else 0,
+                round(pieces[i].bounds[1], 3), round(pieces[i].bounds[0], 3)))
+            for num, i in enumerate(order):
+                piece = pieces[i]
+                face = matched.get(i)
+                if face is None:
+                    face = S.polygon_face(piece)
+                frame = piece.distance(border) < 1e-6
+                label = L.sheet_label(k, num)
+                strokes, lbox = place_label(piece, label)
+                engrave = list(strokes or [])
+                keep_out = lbox.buffer(1.0) if lbox is not None else None
+                if strokes and num == 0:
+                    small = f"Z{layer.z0:g}-{layer.z1:g}"
+                    s2, b2 = place_label(piece.difference(lbox.buffer(0.8)), small, heights=(SMALL_TEXT,))
+                    if s2:
+                        engrave += s2
+                        keep_out = keep_out.union(b2.buffer(1.0))
+                perforate = []
+                if frame and o.grid_mode != "off":
+                    ko = unary_union([g for g in (keep_out, extra_holes.buffer(1.0) if not extra_holes.is_empty
+                                                  else None) if g is not None]) if (keep_out or not extra_holes.is_empty) else None
+                    grid = _grid_lines(piece, o.grid_spacing, ko)
+                    if o.grid_mode == "perforate":
+                        perforate = _dashes(grid, *PERFORATION)
+                    else:
+                        engrave += grid
+                solid = S.prism(face, layer.z0, layer.z1 - layer.z0)
+                parts.append(MoldPart(
+                    L.sheet_id(k, num), "sheet", label, k, None, KIND_COLORS["sheet"], solid,
+                    Profile(piece, face, engrave, perforate, layer.z1 - layer.z0),
+                    {"piece": num, "frame": frame, "small": strokes is None,
+                     "holes_area": holes_area if num == 0 else 0.0,
+                     "exact": bool(exact and i in matched)}))
+            _check(self.progress, k + 1, f"sheet {k + 1}/{n}")
+
+    # -- props ---------------------------------------------------------
+    def _props(self, parts):
+        o = self.o
+        used = []
+        for st in self.history:
+            if st.step.get("op") == "insert_prop" and st.step.get("element") not in used:
+                used.append(st.step.get("element"))
+        shrink = o.kerf / 2
+        for eid in used:
+            e = self.emap.get(eid)
+            if e is None:
+                raise StackMoldError(f"the plan inserts a prop for unknown element '{eid}'",
+                                     "plan the instance again")
+            layer = self.inst.layers[e.layer]
+            geom = e.polygon.buffer(-shrink, join_style=2) if shrink > 0 else e.polygon
+            face, exact = _element_face(e), bool(e.brep)
+            if shrink > 0:
+                off = S.offset_face(S.faces_of(face)[0], -shrink) if len(S.faces_of(face)) == 1 else None
+                face = off if off is not None else S.polygon_face(_largest(geom))
+                exact = exact and off is not None
+            vents = self.prop_vents.get(eid, [])
+            if vents:
+                r = o.vent_diameter / 2
+                geom = geom.difference(unary_union([Point(x, y).buffer(r, quad_segs=16) for x, y in vents]))
+                face = S.cut(face, [S.circle_face(x, y, r) for x, y in vents])
+                fs = S.faces_of(face)
+                face = fs[0] if len(fs) == 1 else S.compound(fs)
+            label = L.prop_label(eid)
+            strokes, _ = place_label(geom, label)
+            m = self.inst.materials.get(e.material)
+            solid = S.prism(face, layer.z0, layer.z1 - layer.z0)
+            parts.append(MoldPart(
+                L.prop_id(eid), "prop", label, e.layer, e.material, KIND_COLORS["prop"], solid,
+                Profile(geom, face if S.faces_of(face) else None, list(strokes or []), [],
+                        layer.z1 - layer.z0),
+                {"element": eid, "small": strokes is None, "exact": exact,
+                 "vents": len(vents), "blocks": m.name if m else e.material}))
+
+    # -- dissolvable fills ---------------------------------------------
+    def _dissolvable(self, parts):
+        for e in self.inst.elements():
+            if not self.inst.is_dissolvable(e.material):
+                continue
+            layer = self.inst.layers[e.layer]
+            solid = S.prism(_element_face(e), layer.z0, layer.z1 - layer.z0)
+            m = self.inst.materials[e.material]
+            vol = S.volume(solid)
+            parts.append(MoldPart(
+                L.dissolvable_id(e.id), "dissolvable", e.id, e.layer, e.material, m.color, solid, None,
+                {"element": e.id, "volume_mm3": vol, "volume_ml": vol / 1000.0}))
+
+    # -- brackets ------------------------------------------------------
+    def _brackets(self, parts):
+        o, t = self.o, self.t
+        inst = self.inst
+        z_base = inst.layers[0].z0
+        heights = sorted({st.h_before for st in self.history if st.step.get("op") == "cast"})
+        heights = [h for h in heights if 0 < h <= len(inst.layers)]
+        self.stack_heights = heights
+        w, clr = o.bracket_width, o.clearance
+        for h in heights:
+            z_top = inst.layers[h - 1].z1
+            for i, s in enumerate(self.slots):
+                x_stem = HOOK + clr / 2
+                y0, y1 = z_base - t - JAW, z_top + JAW
+                prof = unary_union([box(x_stem, y0, x_stem + w, y1),
+                                    box(x_stem + w - 0.001, y0, x_stem + w + HOOK, z_base - t),
+                                    box(x_stem + w - 0.001, z_top, x_stem + w + HOOK, y1)])
+                prof = _largest(prof.simplify(0.0005))
+                face = S.polygon_face(prof)
+                u = (float(s["u"][0]), float(s["u"][1]), 0.0)
+                v = (0.0, 0.0, 1.0)
+                nrm = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
+                cx, cy = s["start"]
+                origin = (cx - nrm[0] * t / 2, cy - nrm[1] * t / 2, 0.0)
+                solid = S.plate(face, t, origin, u, v)
+                label = L.bracket_label(h, i)
+                strokes, _ = place_label(box(x_stem, y0 + JAW + t, x_stem + w, z_top), label)
+                if strokes is None:
+                    strokes, _ = place_label(prof, label)
+                parts.append(MoldPart(
+                    L.bracket_id(h, i), "bracket", label, None, None, KIND_COLORS["bracket"], solid,
+                    Profile(prof, face, list(strokes or []), [], t),
+                    {"stack_height": h, "side": s["side"], "small": strokes is None,
+                     "grip_mm": round(z_top - (z_base - t), 6)}))
+
+    # -- alignment box -------------------------------------------------
+    def _box(self, parts):
+        o, t, inst = self.o, self.t, self.inst
+        c = o.clearance
+        minx, miny, maxx, maxy = self.R.bounds
+        X0, Y0, X1, Y1 = minx - c - t, miny - c - t, maxx + c + t, maxy + c + t
+        z_base = inst.layers[0].z0
+        zb, zt = z_base - t - JAW - 1.0, inst.layers[-1].z1   # walls stand below the raised base
+        finger = max(3 * t, 10.0)
+        slabs = {
+            "base": (X0, Y0, z_base - t, X1, Y1, z_base),
+            "front": (X0, Y0, zb, X1, Y0 + t, zt),
+            "back": (X0, Y1 - t, zb, X1, Y1, zt),
+            "left": (X0, Y0, zb, X0 + t, Y1, zt),
+            "right": (X1 - t, Y0, zb, X1, Y1, zt),
+        }
+        cells = []
+        for wall, ya, yb in (("front", Y0, Y0 + t), ("back", Y1 - t, Y1)):
+            for i, (a, b) in enumerate(_fingers(X0 + t, X1 - t, finger)):
+                cells.append(((a, ya, z_base - t, b, yb, z_base), "base" if i % 2 == 0 else wall))
+        for wall, xa, xb in (("left", X0, X0 + t), ("right", X1 - t, X1)):
+            for i, (a, b) in enumerate(_fingers(Y0 + t, Y1 - t, finger)):
+                cells.append(((xa, a, z_base - t, xb, b, z_base), "base" if i % 2 == 0 else wall))
+        for wx, xa, xb in (("left", X0, X0 + t), ("right", X1 - t, X1)):
+            for wy, ya, yb in (("front", Y0, Y0 + t), ("back", Y1 - t, Y1)):
+                for i, (a, b) in enumerate(_fingers(zb, zt, finger, avoid=(z_base - t, z_base))):
+                    cells.append(((xa, ya, a, xb, yb, b), wy if i % 2 == 0 else wx))
+        # plate frames: local (x, y) axes and how the world maps onto them
+        frames = {
+            "base": ((0.0, 0.0, z_base - t), (1, 0, 0), (0, 1, 0), (0, 1)),
+            "front": ((0.0, Y0 + t, 0.0), (1, 0, 0), (0, 0, 1), (0, 2)),
+            "back": ((0.0, Y1, 0.0), (1, 0, 0), (0, 0, 1), (0, 2)),
+            "left": ((X0, 0.0, 0.0), (0, 1, 0), (0, 0, 1), (1, 2)),
+            "right": ((X1 - t, 0.0, 0.0), (0, 1, 0), (0, 0, 1), (1, 2)),
+        }
+        for panel in L.BOX_PANELS:
+            sl = slabs[panel]
+            origin, u, v, (ia, ib) = frames[panel]
+            rect = box(sl[ia], sl[ib], sl[ia + 3], sl[ib + 3])
+            lost = []
+            for cb, owner in cells:
+                if owner == panel:
+                    continue
+                if all(min(cb[j + 3], sl[j + 3]) - max(cb[j], sl[j]) > 1e-9 for j in range(3)):
+                    lost.append(box(cb[ia], cb[ib], cb[ia + 3], cb[ib + 3]))
+            prof = rect.difference(unary_union(lost)) if lost else rect
+            if panel == "base" and self.slots:
+                prof = prof.difference(self.slot_geom)
+            prof = _largest(prof)
+            face = S.polygon_face(prof)
+            if panel == "base":
+                face = S.cut(S.polygon_face(_largest(rect.difference(unary_union(lost)))), self.slot_faces) \
+                    if self.slots else face
+                fs = S.faces_of(S.unify(face))
+                face = fs[0] if len(fs) == 1 else S.polygon_face(prof)
+            solid = S.plate(face, t, origin, u, v)
+            label = L.box_label(panel)
+            inner = prof.buffer(-t - 1.0, join_style=2)
+            strokes, _ = place_label(inner if not inner.is_empty else prof, label)
+            parts.append(MoldPart(
+                L.box_id(panel), "box_base" if panel == "base" else "box_wall", label, None, None,
+                KIND_COLORS["box_base" if panel == "base" else "box_wall"], solid,
+                Profile(prof, face, list(strokes or []), [], t),
+                {"panel": panel, "small": strokes is None}))
+        self.box_inner = (X1 - X0 - 2 * t, Y1 - Y0 - 2 * t, zt - z_base)
+
+    # -- fixture parts -------------------------------------------------
+    def _fixture_parts(self, parts):
+        for cid in sorted(self.fixtures):
+            fx = self.fixtures[cid]
+            parts.append(MoldPart(
+                fx.id, "fixture", L.fixture_label(cid), fx.layers[0], None, KIND_COLORS["fixture"],
+                fx.shape, None,
+                {"component": cid, "kind": fx.kind, "layers": list(fx.layers), "dims": dict(fx.dims),
+                 "volume_mm3": S.volume(fx.shape)}))
+
+    # -- cast summaries ------------------------------------------------
+    def _casts(self):
+        out = []
+        n = 0
+        for st in self.history:
+            if st.step.get("op") != "cast":
+                continue
+            n += 1
+            mat = self.inst.materials.get(st.step.get("material"))
+            vol = 0.0
+            for eid in st.step.get("elements", []):
+                e = self.emap.get(eid)
+                if e is not None:
+                    lay = self.inst.layers[e.layer]
+                    vol += e.polygon.area * (lay.z1 - lay.z0)
+            vent_vol = sum(math.pi * (self.o.vent_diameter / 2) ** 2 * self.t * len(v["through"])
+                           for v in self.vents if v["cast"] == n and "blocked_by" not in v)
+            ml = (vol + vent_vol) / 1000.0
+            mix_ml = ml * (1.0 + self.o.spillage)
+            dens = mat.density_g_per_ml if mat else 1.0
+            out.append({
+                "cast": n, "step": st.index, "material": st.step.get("material"),
+                "elements": list(st.step.get("elements", [])), "stack_height": st.h_before,
+                "layers": sorted({self.emap[e].layer for e in st.step.get("elements", []) if e in self.emap}),
+                "volume_ml": ml, "mix_ml": mix_ml, "mix_g": mix_ml * dens,
+                "pot_life_minutes": mat.pot_life_minutes if mat else None,
+                "cure_minutes": mat.cure_minutes if mat else None,
+                "vents": sum(1 for v in self.vents if v["cast"] == n),
+            })
+        return out
+
+    def build(self):
+        p = self.progress
+        n = len(self.inst.layers)
+        p.stage("parts", total=n)
+        self._vents()
+        self._slots()
+        self._fixtures()
+        parts = []
+        self._sheets(parts)
+        self._props(parts)
+        self._dissolvable(parts)
+        self._brackets(parts)
+        self._box(parts)
+        self._fixture_parts(parts)
+        ids = [x.id for x in parts]
+        if len(set(ids)) != len(ids):
+            dup = sorted({i for i in ids if ids.count(i) > 1})
+            raise StackMoldError(f"two mold parts would share the id(s) {', '.join(dup)}",
+                                 "rename the elements so their ids are unique")
+        warnings = list(self.layered.warnings if self.layered else []) + self.warnings
+        return Mold(parts, self.t, self.R, self._casts(), self.vents, self.stack_heights,
+                    self.fixtures, warnings, self.history)
+
+
+def _sliver(g, min_feature):
+    """Thinner than the laser can cut: twice the area over the perimeter
+    (the width of a long strip) below half the smallest feature."""
+    return g.length <= 0 or 2.0 * g.area / g.length < 0.5 * min_feature
+
+
+def _sliver_face(f, min_feature):
+    from shapely.geometry import Polygon as _P
+    a = S.area(f)
+    per = S.perimeter(f)
+    return per <= 0 or 2.0 * a / per < 0.5 * min_feature
+
+
+def _fingers(a, b, size, avoid=(), gap=0.5):
+    """[a, b] split into an odd number of equal fingers of about `size`,
+    no finger end within `gap` of the values in `avoid` (there another
+    joint meets the edge, and coinciding corners would pinch the plate)."""
+    n = max(3, int(round((b - a) / size)))
+    if n % 2 == 0:
+        n += 1
+    for _ in range(50):
+        step = (b - a) / n
+        ends = [a + i * step for i in range(1, n)]
+        if not any(abs(e - v) < gap for e in ends for v in avoid):
+            break
+        n += 2
+    step = (b - a) / n
+    return [(a + i * step, a + (i + 1) * step) for i in range(n)]
+
+
+def _largest(geom):
+    ps = _polys(geom)
+    if not ps:
+        return Polygon()
+    return max(ps, key=lambda g: g.area)
+
+
+def make_parts(plan, layered=None, options=None, progress=NULL):
+    """-> Mold: every part of the mold for `plan` (layered: the 3D side of
+    the instance, for fixtures; may be None for a plan read from JSON)."""
+    if options is None:
+        from ..pipeline import Options
+        options = Options()
+    if not plan.instance.layers:
+        raise StackMoldError("the plan has no layers", "slice a model first")
+    return _Builder(plan, layered, options, progress).build()

@@ -1,0 +1,652 @@
+"""From parts to a layered instance: loading the parts, placing them in the
+mold frame, cutting each layer at its mid-plane, and splitting the cavity
+into elements (one connected region of one material in one layer),
+with face-brush regions and dissolvable fills.
+
+Layer grid: the model is rotated so that the cast direction is +Z and moved
+up so that its lowest point sits at z = layer_offset; layer k then spans
+[k t, (k+1) t] and is cut at its mid-plane (k + 1/2) t. A layer offset thus
+shifts the grid relative to the model by that amount.
+
+Overlapping parts: a later part overrides earlier ones; in every layer the
+region of part i is its section minus the sections of all parts j > i.
+All polygon operations run on a 1e-6 mm grid, so the elements of a layer
+share exact edges and partition the cavity.
+"""
+
+import math
+import os
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+import shapely
+from shapely.geometry import MultiPolygon, Polygon, box
+from shapely.ops import unary_union
+
+from . import components as component_library
+from . import meshio, slicer
+from .errors import InputError, MeshError, ParameterError
+from .materials import DEFAULT, MaterialLibrary
+from .model import Component, Element, Instance, Layer, Layered
+from .progress import NULL, Cancelled
+
+GRID = 1e-6            # mm: the polygon grid of all set operations
+MAX_LAYERS = 2000      # more layers than this needs force=True (a typo in the thickness, mostly)
+DEFAULT_DISSOLVABLE = "beeswax"
+
+
+@dataclass
+class Model:
+    """One loaded part: an exact B-rep (`shape`, a TopoDS_Shape) or a mesh
+    (`mesh`, a meshio.Mesh), with its material. In the model frame after
+    load_parts, in the mold frame in Layered.models."""
+    kind: str                   # 'brep' | 'mesh'
+    material: str
+    name: str
+    shape: object = None
+    mesh: object = None
+    notes: list = field(default_factory=list)    # what loading found or repaired
+
+    @property
+    def vertices(self):
+        return None if self.mesh is None else self.mesh.vertices
+
+    @property
+    def triangles(self):
+        return None if self.mesh is None else self.mesh.triangles
+
+
+# ------------------------------------------------------------------ loading
+
+def _library(options):
+    lib = MaterialLibrary()
+    if getattr(options, "materials_file", None):
+        lib.load_file(options.materials_file)
+    return lib
+
+
+def load_parts(specs, options, progress=NULL):
+    """[PartSpec] -> [Model] in the model frame. Meshes are scaled by
+    options.scale, checked, and repaired when options.repair is set."""
+    specs = list(specs)
+    if not specs:
+        raise InputError("no parts given", "give at least one model file with its material")
+    lib = _library(options)
+    progress.stage("loading", total=len(specs))
+    models = []
+    for i, spec in enumerate(specs):
+        lib[spec.material]   # unknown material: InputError listing the names
+        models.append(_load_one(spec, i, options))
+        if progress.report(i + 1, models[-1].name) is False:
+            raise Cancelled()
+    return models
+
+
+def _load_one(spec, index, options):
+    from .pipeline import BrepText
+    src = spec.source
+    name = spec.name
+    if isinstance(src, (str, os.PathLike)):
+        path = os.fspath(src)
+        name = name or os.path.splitext(os.path.basename(path))[0]
+        ext = os.path.splitext(path)[1].lower()
+        if ext in meshio.MESH_SUFFIXES:
+            return _mesh_model(meshio.read_mesh(path, options.scale), spec.material, name, options)
+        from .occ import shapes
+        if ext in shapes.BREP_SUFFIXES:
+            return _brep_model(shapes.read_shape(path), spec.material, name, path)
+        if not os.path.exists(path):
+            raise InputError(f"cannot read {path}: no such file", "check the path")
+        raise InputError(f"{path}: unknown model format '{ext or 'no extension'}'",
+                         "give STEP, BREP, IGES, STL, OBJ, PLY or 3MF")
+    name = name or f"part{index + 1}"
+    if isinstance(src, BrepText):
+        from .occ import shapes
+        return _brep_model(shapes.from_brep_text(src.text), spec.material, name, name)
+    if isinstance(src, meshio.Mesh):
+        m = meshio.Mesh(src.vertices * options.scale, src.triangles, name)
+        return _mesh_model(meshio.weld(m), spec.material, name, options)
+    if isinstance(src, (tuple, list)) and len(src) == 2:
+        try:
+            V = np.asarray(src[0], dtype=float).reshape(-1, 3) * options.scale
+            F = np.asarray(src[1], dtype=np.int64).reshape(-1, 3)
+        except (TypeError, ValueError):
+            raise InputError(f"part '{name}': a mesh must be (vertices Nx3, triangles Mx3)",
+                             "pass numpy arrays of vertex coordinates and vertex indices") from None
+        if len(F) == 0 or F.min() < 0 or F.max() >= len(V):
+            raise InputError(f"part '{name}': triangles point at missing vertices (or there are none)",
+                             "indices must be 0..N-1 into the vertex array")
+        return _mesh_model(meshio.weld(meshio.Mesh(V, F, name)), spec.material, name, options)
+    try:
+        from .occ import shapes
+        if shapes.is_shape(src):
+            return _brep_model(src, spec.material, name, name)
+    except ImportError:
+        pass
+    raise InputError(f"part '{name}': cannot use a {type(src).__name__} as a model",
+                     "give a file path, BrepText, an OCP shape or (vertices, triangles)")
+
+
+def _brep_model(shape, material, name, where):
+    from .occ import shapes
+    if shape is None or shape.IsNull():
+        raise InputError(f"{where} holds no shape", "export the solid again")
+    solids = shapes.solid_list(shape)
+    if not solids:
+        raise InputError(f"{where} holds no closed solid (only faces or shells)",
+                         "close the shape into a solid in your modeller before molding it")
+    notes = []
+    if shapes.volume(shape) <= 0:
+        raise InputError(f"{where} encloses no volume (an inside-out or empty solid)",
+                         "fix the solid in your modeller (reverse it or rebuild it)")
+    if len(solids) > 1:
+        notes.append(f"part '{name}' holds {len(solids)} solids; they are cast as one material")
+    return Model("brep", material, name, shape=shape, notes=notes)
+
+
+def _mesh_model(mesh, material, name, options):
+    report = meshio.check_mesh(mesh)
+    lo, hi = mesh.bounds
+    notes = []
+    problems = report.problems(lo, hi, name)
+    if report.is_soup:
+        raise MeshError(problems[0], "export the model as one closed solid (the file holds loose triangles)")
+    if problems:
+        if not options.repair:
+            raise MeshError("; ".join(problems),
+                            "run with --repair (Options.repair) to merge vertices, fix the winding and "
+                            "close small holes, or close the mesh in your modeller")
+        mesh, changes = meshio.repair(mesh)
+        after = meshio.check_mesh(mesh)
+        notes.append(f"repaired '{name}': " + "; ".join(changes or ["nothing to change"]))
+        left = after.problems(lo, hi, name)
+        if after.open_edges and not after.nonmanifold_edges and after.open_edges == report.open_edges:
+            raise MeshError("; ".join(left), "the holes are too large to close automatically: "
+                                             "close them in your modeller")
+        if left:
+            notes.append("after repair " + "; ".join(left)
+                         + ": the sections there are rebuilt with the even-odd rule, check them")
+        report = after
+    elif report.inverted:
+        mesh = meshio.Mesh(mesh.vertices, mesh.triangles[:, ::-1], name)
+        notes.append(f"'{name}' was inside out (inward normals); turned it outward")
+    if report.intersecting_pairs:
+        lo_i, hi_i = report.intersection_where
+        notes.append(f"'{name}' intersects itself ({report.intersecting_pairs} triangle pairs, "
+                     f"x {lo_i[0]:.4g}..{hi_i[0]:.4g}, y {lo_i[1]:.4g}..{hi_i[1]:.4g}, "
+                     f"z {lo_i[2]:.4g}..{hi_i[2]:.4g}); sections use the even-odd rule there")
+    return Model("mesh", material, name, mesh=mesh, notes=notes)
+
+
+# -------------------------------------------------------------- orientation
+
+def rotation_to_z(direction):
+    """The rotation that maps `direction` to +Z: the smallest turn about the
+    axis direction x Z (identity if already +Z; a half turn about X if -Z)."""
+    d = np.asarray(direction, dtype=float).ravel()
+    if d.shape != (3,) or not np.isfinite(d).all() or np.linalg.norm(d) < 1e-12:
+        raise ParameterError(f"cast direction {tuple(direction)} is not a 3D direction",
+                             "give three numbers, not all zero, e.g. 0,0,1")
+    d = d / np.linalg.norm(d)
+    z = np.array([0.0, 0.0, 1.0])
+    c = float(d @ z)
+    if c > 1 - 1e-12:
+        return np.eye(3)
+    if c < -1 + 1e-12:
+        return np.diag([1.0, -1.0, -1.0])
+    axis = np.cross(d, z)
+    s = np.linalg.norm(axis)
+    k = axis / s
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + s * K + (1 - c) * (K @ K)
+
+
+def mold_rotation(options):
+    if options.rotation is not None:
+        R = np.asarray(options.rotation, dtype=float)
+        if R.size != 9:
+            raise ParameterError("rotation is not a 3x3 matrix", "give 9 numbers, row by row")
+        R = R.reshape(3, 3)
+        if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) < 0:
+            raise ParameterError("rotation is not a proper rotation (orthonormal, determinant +1)",
+                                 "give a rotation matrix, or a cast direction instead")
+        return R
+    return rotation_to_z(options.direction)
+
+
+def _place(models, R):
+    from_brep = any(m.kind == "brep" for m in models)
+    placed = []
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for m in models:
+        if m.kind == "brep":
+            from .occ import shapes
+            s = shapes.transformed(m.shape, R)
+            a, b = shapes.bounds(s)
+            placed.append(replace(m, shape=s))
+        else:
+            mm = m.mesh.transformed(R, np.zeros(3))
+            a, b = mm.bounds
+            placed.append(replace(m, mesh=mm))
+        lo = np.minimum(lo, a)
+        hi = np.maximum(hi, b)
+    return placed, lo, hi
+
+
+def _move(models, t):
+    out = []
+    for m in models:
+        if m.kind == "brep":
+            from .occ import shapes
+            out.append(replace(m, shape=shapes.translated(m.shape, *t)))
+        else:
+            mm = meshio.Mesh(m.mesh.vertices + t, m.mesh.triangles, m.mesh.name)
+            out.append(replace(m, mesh=mm))
+    return out
+
+
+# ---------------------------------------------------------------- polygons
+
+def _clean(geom):
+    """Snap to the grid and keep polygons only (MultiPolygon)."""
+    if geom is None or geom.is_empty:
+        return MultiPolygon()
+    if not geom.is_valid:
+        geom = shapely.make_valid(geom)
+    g = shapely.set_precision(geom, GRID)
+    return slicer.as_multipolygon(g)
+
+
+def _union(geoms):
+    geoms = [g for g in geoms if g is not None and not g.is_empty]
+    if not geoms:
+        return MultiPolygon()
+    return slicer.as_multipolygon(shapely.union_all(geoms, grid_size=GRID))
+
+
+def _diff(a, b):
+    if a.is_empty or b.is_empty:
+        return a
+    return slicer.as_multipolygon(shapely.difference(a, b, grid_size=GRID))
+
+
+def _inter(a, b):
+    if a.is_empty or b.is_empty:
+        return MultiPolygon()
+    return slicer.as_multipolygon(shapely.intersection(a, b, grid_size=GRID))
+
+
+def _thin(poly, width):
+    """True where a polygon is narrower than `width` everywhere."""
+    return width > 0 and poly.buffer(-0.5 * width, join_style="mitre").is_empty
+
+
+# ---------------------------------------------------------------- sections
+
+def _section_part(m, zmids, options, want_faces):
+    """Per layer: (MultiPolygon, [faces] or None); plus the mesh sections."""
+    if m.kind == "mesh":
+        secs = slicer.slice_mesh(m.mesh, zmids)
+        return [(_clean(p), None) for p in secs.polygons], secs
+    from .occ import section, shapes
+    lo, hi = shapes.bounds(m.shape)
+    out = []
+    for z in zmids:
+        if z < lo[2] - 1e-9 or z > hi[2] + 1e-9:
+            out.append((MultiPolygon(), [] if want_faces else None))
+            continue
+        sec = section.section(m.shape, z, options.chordal_tolerance)
+        out.append((_clean(sec.multipolygon), sec.faces))
+    return out, None
+
+
+def _brush_region(m, brush, k, z, part_poly, mesh_secs, options):
+    """The part of the part's section that brush paints in layer k."""
+    if part_poly.is_empty:
+        return MultiPolygon()
+    if m.kind == "mesh":
+        segs = mesh_secs.segments(k, brush.faces)
+        if len(segs) == 0:
+            return MultiPolygon()
+        lines = shapely.line_merge(shapely.union_all(shapely.linestrings(segs)))
+    else:
+        from .occ import section, shapes
+        faces = shapes.face_list(m.shape)
+        chosen = [faces[i] for i in brush.faces]
+        lines = section.cut_curves(chosen, z, options.chordal_tolerance)
+        if lines.is_empty:
+            return MultiPolygon()
+        lines = shapely.line_merge(lines)
+    if brush.mode == "chord":
+        pieces = []
+        for ln in shapely.get_parts(lines):
+            if len(ln.coords) >= 3:
+                pieces.append(shapely.make_valid(Polygon(ln.coords)))
+        region = _union(pieces)
+    else:
+        region = _clean(lines.buffer(brush.depth))
+    return _inter(region, part_poly)
+
+
+def _check_brushes(models, brushes, lib):
+    for b in brushes:
+        if not 0 <= b.part < len(models):
+            raise ParameterError(f"brush on part {b.part}, but there are {len(models)} parts",
+                                 f"number parts from 0 to {len(models) - 1}")
+        lib[b.material]
+        if b.mode not in ("depth", "chord"):
+            raise ParameterError(f"brush mode '{b.mode}' is unknown", "use 'depth' or 'chord'")
+        if b.mode == "depth" and not b.depth > 0:
+            raise ParameterError(f"brush depth {b.depth} mm is not positive", "give a depth like 2 (mm)")
+        m = models[b.part]
+        if m.kind == "mesh":
+            n = len(m.mesh.triangles)
+        else:
+            from .occ import shapes
+            n = len(shapes.face_list(m.shape))
+        bad = [f for f in b.faces if not 0 <= int(f) < n]
+        if bad:
+            what = "triangles" if m.kind == "mesh" else "faces"
+            raise ParameterError(f"brush on part '{m.name}' names {what} {bad[:5]} it does not have",
+                                 f"it has {n} {what}, numbered from 0")
+
+
+# ------------------------------------------------------------------ instance
+
+def make_instance(models, brushes=(), components=(), options=None, progress=NULL,
+                  dissolvable=None, force=False):
+    """[Model] (+ brushes, components) -> model.Layered in the mold frame."""
+    from .pipeline import Options
+    options = (options or Options()).checked()
+    models = list(models)
+    brushes = list(brushes)
+    if not models:
+        raise InputError("no parts to slice", "give at least one model with its material")
+    lib = _library(options)
+    for m in models:
+        lib[m.material]
+    _check_brushes(models, brushes, lib)
+    wax = dissolvable or getattr(options, "dissolvable", None) or DEFAULT_DISSOLVABLE
+    if not lib[wax].dissolvable:
+        raise ParameterError(f"material '{wax}' is not dissolvable",
+                             "name a dissolvable material (e.g. beeswax) for trapped fills")
+    t = float(options.sheet_thickness)
+    R = mold_rotation(options)
+    placed, lo, hi = _place(models, R)
+    height = float(hi[2] - lo[2])
+    if not height > 0:
+        raise InputError("the model is flat (no height along the cast direction)",
+                         "check the cast direction, or give a solid model")
+    if t > height + 1e-9:
+        raise ParameterError(f"sheet thickness {t:g} mm is larger than the model ({height:.4g} mm tall)",
+                             f"use at most {height:.4g} mm (e.g. {max(height / 10, 0.1):.3g} mm)")
+    offset = float(options.layer_offset)
+    n = int(math.ceil((height + offset) / t - 1e-9))
+    if n > MAX_LAYERS and not force:
+        raise ParameterError(f"{n} layers of {t:g} mm for a model {height:.4g} mm tall (more than {MAX_LAYERS})",
+                             "check the thickness and the model's units (try --scale), or force it")
+    translation = np.array([0.0, 0.0, offset - lo[2]])
+    placed = _move(placed, translation)
+    zmids = (np.arange(n) + 0.5) * t
+
+    warnings = []
+    for m in placed:
+        warnings += m.notes
+    progress.stage("slicing", total=len(placed))
+    want_faces = any(m.kind == "brep" for m in placed)
+    sections, mesh_secs = [], []
+    for i, m in enumerate(placed):
+        s, ms = _section_part(m, zmids, options, want_faces)
+        sections.append(s)
+        mesh_secs.append(ms)
+        if progress.report(i + 1, m.name) is False:
+            raise Cancelled()
+
+    layers, all_regions, exact = _regions(placed, sections, brushes, mesh_secs, zmids, options)
+    objects = [_union([g for _, g in regs]) for regs in all_regions]
+    fills = _dissolvable(objects, options)
+    warnings += _part_warnings(placed, sections, objects, n, t, options)
+
+    # Elements: layer order, then a stable geometric order.
+    progress.stage("elements", total=n)
+    inst_layers = []
+    count = 0
+    slivers = {}
+    for k in range(n):
+        pieces = []
+        for mat, geom in all_regions[k]:
+            pieces += [(mat, p) for p in geom.geoms]
+        if not fills[k].is_empty:
+            pieces += [(wax, p) for p in fills[k].geoms]
+        pieces.sort(key=lambda mp: (round(mp[1].bounds[0], 4), round(mp[1].bounds[1], 4), mp[0],
+                                    round(mp[1].area, 4)))
+        els = []
+        for mat, p in pieces:
+            if p.area <= options.eps_area:
+                continue
+            p = shapely.orient_polygons(p)
+            els.append(Element(f"e{count}", k, mat, p))
+            count += 1
+            if _thin(p, options.min_feature):
+                slivers.setdefault(k, []).append(els[-1].id)
+        layer = Layer(k, k * t, (k + 1) * t, els)
+        inst_layers.append(layer)
+        if progress.report(k + 1) is False:
+            raise Cancelled()
+    if want_faces:
+        _attach_breps(inst_layers, exact, fills, options)
+    if slivers:
+        ks = sorted(slivers)
+        ids = [e for k in ks for e in slivers[k]]
+        warnings.append(f"slivers narrower than {options.min_feature:g} mm in layers "
+                        f"{_ranges(ks)} (elements {', '.join(ids[:8])}{'...' if len(ids) > 8 else ''}): "
+                        f"they cannot be cut or cast cleanly; use thinner sheets "
+                        f"(e.g. {t / 2:g} mm) or thicken the model there")
+
+    cav = [e.polygon for l in inst_layers for e in l.elements]
+    if not cav:
+        raise InputError("the sections of the model are empty",
+                         "check that the parts are closed solids in millimetres (try --scale)")
+    x0, y0, x1, y1 = shapely.total_bounds(np.array(cav, dtype=object))
+    mg = options.margin
+    outline = box(x0 - mg, y0 - mg, x1 + mg, y1 + mg)
+    used = sorted({e.material for l in inst_layers for e in l.elements})
+    mats = {name: lib[name] for name in used}
+    inst = Instance(t, outline, mats, inst_layers, eps_len=options.eps_len, eps_area=options.eps_area)
+
+    comp_specs = []
+    for c in components:
+        spec, comp = _component(c, R, translation, t, n)
+        comp_specs.append(spec)
+        inst.components.append(comp)
+    return Layered(inst, placed, tuple(map(tuple, R.tolist())), tuple(translation.tolist()),
+                   comp_specs, warnings)
+
+
+def _regions(placed, sections, brushes, mesh_secs, zmids, options):
+    """Per layer: [(material, MultiPolygon)] with later parts and brushes
+    overriding; and per layer the exact faces per material for BREP."""
+    n = len(zmids)
+    regions = []
+    exact = []
+    for k in range(n):
+        polys = [sections[i][k][0] for i in range(len(placed))]
+        later = MultiPolygon()
+        parts = [None] * len(placed)
+        for i in range(len(placed) - 1, -1, -1):
+            parts[i] = _diff(polys[i], later)
+            later = _union([later, polys[i]]) if not polys[i].is_empty else later
+        by_mat = {}
+        for i, m in enumerate(placed):
+            region = parts[i]
+            if region.is_empty:
+                continue
+            painted = []
+            for b in brushes:
+                if b.part != i:
+                    continue
+                br = _brush_region(m, b, k, zmids[k], polys[i], mesh_secs[i], options)
+                br = _inter(br, region)
+                if br.is_empty:
+                    continue
+                # A later brush overrides an earlier one where they overlap.
+                painted = [(mat, _diff(g, br)) for mat, g in painted] + [(b.material, br)]
+            rest = region
+            for mat, g in painted:
+                rest = _diff(rest, g)
+            for mat, g in [(m.material, rest)] + painted:
+                if not g.is_empty:
+                    by_mat.setdefault(mat, []).append(g)
+        regions.append([(mat, _union(gs)) for mat, gs in sorted(by_mat.items())])
+        exact.append(_exact_faces(placed, sections, polys, k, options))
+    return n, regions, exact
+
+
+def _exact_faces(placed, sections, polys, k, options):
+    """{material: [exact faces]} of layer k: each B-rep part's section minus
+    the later parts' sections (planar booleans, only where they overlap)."""
+    from .occ import section
+    out = {}
+    for i, m in enumerate(placed):
+        faces = sections[i][k][1]
+        if not faces:
+            continue
+        tools = []
+        for j in range(i + 1, len(placed)):
+            if shapely.intersection(polys[i], polys[j], grid_size=GRID).area > options.eps_area:
+                later = sections[j][k][1]
+                tools += later if later else [section.polygon_face(p) for p in polys[j].geoms]
+        faces = section.cut_faces(faces, tools) if tools else list(faces)
+        out.setdefault(m.material, []).append(faces)
+    # Parts of one material merge where they touch; one part's faces are
+    # already disjoint.
+    return {mat: (section.fuse_faces([f for fs in groups for f in fs]) if len(groups) > 1 else groups[0])
+            for mat, groups in out.items()}
+
+
+def _attach_breps(layers, exact, fills, options):
+    """Element.brep: the exact face whose polygon is the element's (else a
+    face with the element polygon's straight edges, extra['brep_exact'] =
+    False: brushed and dissolvable regions); Layer.cavity_brep: the
+    compound of the layer's element faces."""
+    from .occ import section, shapes
+    for layer in layers:
+        faces_by_mat = exact[layer.index]
+        if not faces_by_mat:
+            continue
+        for mat, faces in faces_by_mat.items():
+            cands = [e for e in layer.elements if e.material == mat]
+            for f in faces:
+                fp = section.face_polygon(f, options.chordal_tolerance)
+                if fp.is_empty:
+                    continue
+                for e in cands:
+                    if e.brep is None and _same(e.polygon, fp, options):
+                        e.brep = shapes.to_brep_text(f)
+                        break
+        all_faces = []
+        for e in layer.elements:
+            if e.brep is None:
+                e.brep = shapes.to_brep_text(section.polygon_face(e.polygon))
+                e.extra["brep_exact"] = False
+            all_faces.append(shapes.from_brep_text(e.brep))
+        # The cavity as the compound of its elements' faces: they tile it and
+        # share their edges (fusing them would cost a boolean per layer).
+        layer.cavity_brep = shapes.to_brep_text(shapes.compound(all_faces))
+
+
+def _same(p, q, options):
+    tol = max(4 * options.chordal_tolerance * p.length, 10 * options.eps_area)
+    return abs(p.area - q.area) <= tol and p.symmetric_difference(q).area <= tol
+
+
+def _dissolvable(objects, options):
+    """D_k = island(S_k) ∩ ⋃_{j>k} O_j, grown to the whole island piece where
+    the rest of the piece would be thinner than min_feature."""
+    n = len(objects)
+    above = [MultiPolygon()] * n
+    acc = MultiPolygon()
+    for k in range(n - 1, -1, -1):
+        above[k] = acc
+        acc = _union([acc, objects[k]])
+    fills = []
+    for k in range(n):
+        o = objects[k]
+        if o.is_empty or above[k].is_empty:
+            fills.append(MultiPolygon())
+            continue
+        holes = [Polygon(r) for p in o.geoms for r in p.interiors]
+        if not holes:
+            fills.append(MultiPolygon())
+            continue
+        islands = _diff(_union(holes), o)
+        d = []
+        for piece in islands.geoms:
+            trapped = _inter(MultiPolygon([piece]), above[k])
+            if trapped.area <= options.eps_area:
+                continue
+            rest = _diff(MultiPolygon([piece]), trapped)
+            thin = [r for r in rest.geoms if _thin(r, options.min_feature)]
+            d.append(_union([trapped] + thin))
+        fills.append(_union(d))
+    return fills
+
+
+def _part_warnings(placed, sections, objects, n, t, options):
+    out = []
+    for i, m in enumerate(placed):
+        split = [k for k in range(n) if len(sections[i][k][0].geoms) > 1]
+        if split and len(placed) > 0:
+            out.append(f"part '{m.name}' is cut into several pieces in layers {_ranges(split)}; "
+                       f"check they are meant to be separate there, or use thinner sheets "
+                       f"(e.g. {t / 2:g} mm)")
+    if len(placed) > 1:
+        boxes = []
+        for i in range(len(placed)):
+            geoms = [sections[i][k][0] for k in range(n) if not sections[i][k][0].is_empty]
+            boxes.append(_union(geoms) if geoms else MultiPolygon())
+        for i, m in enumerate(placed):
+            if boxes[i].is_empty:
+                out.append(f"part '{m.name}' has no section in any layer (it is thinner than a sheet)")
+                continue
+            others = _union([boxes[j] for j in range(len(placed)) if j != i])
+            if boxes[i].distance(others) > options.eps_len:
+                out.append(f"part '{m.name}' does not touch the other parts: it becomes a separate object")
+    return out
+
+
+def _ranges(ks):
+    ks = sorted(ks)
+    out = []
+    start = prev = ks[0]
+    for k in ks[1:] + [None]:
+        if k is not None and k == prev + 1:
+            prev = k
+            continue
+        out.append(f"{start}" if start == prev else f"{start}-{prev}")
+        if k is not None:
+            start = prev = k
+    return ", ".join(out)
+
+
+def _component(c, R, translation, t, n):
+    dims = component_library.dimensions(c.kind, c.dims)
+    p = R @ np.asarray(c.point, dtype=float) + translation
+    nv = R @ np.asarray(c.normal, dtype=float)
+    if np.linalg.norm(nv) < 1e-12:
+        raise ParameterError(f"component '{c.id}' has a zero normal", "give its outward axis, e.g. 0,0,1")
+    nv = nv / np.linalg.norm(nv)
+    h = dims["h"] + c.clearance
+    r = component_library.radius(dims) + c.clearance
+    ends = np.array([p[2], p[2] - h * nv[2]])
+    spread = r * math.sqrt(max(0.0, 1.0 - nv[2] ** 2))
+    z0, z1 = ends.min() - spread, ends.max() + spread
+    first = int(min(max(math.floor(z0 / t), 0), n - 1))
+    last = int(min(max(math.floor(z1 / t - 1e-9), 0), n - 1))
+    spec = replace(c, point=tuple(p.tolist()), normal=tuple(nv.tolist()),
+                   dims={k: v for k, v in dims.items()})
+    comp = Component(c.id, c.kind, (first, last),
+                     extra={"point": [round(x, 6) for x in p.tolist()],
+                            "normal": [round(x, 6) for x in nv.tolist()]})
+    return spec, comp

@@ -1,0 +1,806 @@
+"""The planner: the fewest-cast valid buildup of a layered instance.
+
+The search works on cast phases. A phase casts a set X of elements of one
+material; everything it needs follows from X and the cured set S before it:
+the stack height H is X's top layer + 1 (every compartment fills to the brim
+of the top placed sheet), the props are X's empty neighbours in layers < H
+plus, where a prop would hang over an empty compartment, props under it that
+hold it up. A phase is feasible when every prop can go in (nothing cured over
+it, the sheets over it can be lifted) and can come out again after the cast
+(no cured material over it, sheet covering it still liftable), and each
+compartment of X has an open top. Because sheet and prop moves are
+reversible while nothing is liquid, which phases can follow depends only on
+S: the search runs over cured sets, and the sheet and prop moves between
+phases are worked out afterwards (fewest sheet chunks, props kept where they
+can stay).
+
+Search: anytime depth-first branch and bound from the layer-by-layer
+baseline (always valid), branches ordered largest castable set first, cured
+sets memoised, bound = casts so far + a per-material chain bound on the
+elements left. On small instances every castable set is a branch, so a
+finished search proves the cast count minimal; on large ones the branches
+are the largest castable set per material and height, and layer windows
+give a quick fallback.
+
+Then casts whose compartments never touch, at the same stack height, are
+grouped under one cure.
+"""
+
+import time
+
+from . import progress as _progress
+from .model import Plan, RULES
+from .relations import Relations, bits
+
+# Down-closed candidate sets per material and state beyond which a state's
+# branches are the heuristic ones (the search then proves nothing by itself).
+COMPLETE_CAP = 400
+# Instances up to this many elements get most of the time for the search
+# over the whole instance (it usually finishes there).
+SMALL = 60
+# ... and up to this many, every castable set is a branch of that search.
+COMPLETE_UP_TO = 150
+
+
+class _Timeout(Exception):
+    pass
+
+
+def _popcount(x):
+    return bin(x).count("1")
+
+
+class Phase:
+    """One cast batch: material, elements (mask), stack height, props (mask),
+    and the lowest stack height once it is cured."""
+    __slots__ = ("material", "X", "H", "props", "hmin")
+
+    def __init__(self, material, X, H, props, hmin):
+        self.material = material
+        self.X = X
+        self.H = H
+        self.props = props
+        self.hmin = hmin
+
+
+class Search:
+    def __init__(self, rel, deadline, progress=_progress.NULL, complete=True):
+        self.rel = rel
+        self.deadline = deadline
+        self.progress = progress
+        self.complete = complete          # enumerate every castable set when small enough
+        self.exhaustive = complete        # stays True while no branch was left out
+        self.states = 0
+        self.lb_cache = {}
+        self.seen = {}
+        self.best = None                  # list of Phase
+        self.best_casts = None
+        self.timed_out = False
+        self._tick = 0
+        self.cancelled = False            # the user asked to stop
+        self.soft = None                  # stop here already once the incumbent was beaten
+        self.improved = False
+
+    # ------------------------------------------------------------ bound
+
+    def lower_bound(self, S, goal=None):
+        """Sum over materials of a bound on that material's casts: the
+        longest chain of its blocks forced by stacking (an element can only
+        be cast once everything it stands on is cured, so m under m' under m
+        needs two casts of m), or the number of different top layers of its
+        groups of empty elements, whichever is larger."""
+        rel = self.rel
+        goal = rel.full if goal is None else goal
+        rem = goal & ~S
+        key = (S, goal)
+        r = self.lb_cache.get(key)
+        if r is not None:
+            return r
+        mats = [m for m in rel.materials if rel.mat_mask[m] & rem]
+        idx = {m: j for j, m in enumerate(mats)}
+        M = len(mats)
+        best = [0] * M
+        g = {}
+        down, material = rel.down, rel.material
+        for e in bits(rem):
+            me = idx[material[e]]
+            vals = [0] * M
+            vals[me] = 1
+            for p in bits(down[e] & rem):
+                gp = g[p]
+                mp = idx[material[p]]
+                for m in range(M):
+                    v = gp[m] + (1 if (m == me and mp != me) else 0)
+                    if v > vals[m]:
+                        vals[m] = v
+            g[e] = vals
+            for m in range(M):
+                if vals[m] > best[m]:
+                    best[m] = vals[m]
+        # a cast's compartments all fill to the same brim, so same-material
+        # groups of empty elements with different top layers need
+        # different casts
+        for m in mats:
+            tops = {rel.top_layer(c) for c in rel.components(rel.mat_mask[m] & rem)}
+            j = idx[m]
+            if len(tops) > best[j]:
+                best[j] = len(tops)
+        r = sum(best)
+        self.lb_cache[key] = r
+        return r
+
+    # ------------------------------------------------------------ phases
+
+    def phase(self, S, X, hminS, material):
+        """(Phase, None) if X can be cast after S; else (None, cut) where
+        cut is a top layer worth trying instead (-1: none lower helps)."""
+        rel = self.rel
+        top = rel.top_layer(X)
+        H = top + 1
+        if H < hminS:
+            return None, -1
+        SX = S | X
+        hmin2 = hminS
+        hb = rel.hb
+        for x in bits(X):
+            if hb[x] > hmin2:
+                hmin2 = hb[x]
+        # every compartment fills to the brim of the top placed sheet
+        top_mask = rel.layer_mask[top]
+        for c in rel.components(X):
+            tops = c & top_mask
+            if not tops:
+                return None, top - 1
+            if not any(rel.open_top(t, S) for t in bits(tops)):
+                return None, top - 1
+        adj = rel.adj
+        nb = 0
+        for x in bits(X):
+            nb |= adj[x]
+        nb &= rel.below[H] & ~SX
+        fail = None
+        layer = rel.layer
+        blk = rel.blocker_capped
+        for f in bits(nb):
+            if rel.above(f, SX) or blk(f, hmin2) < hmin2:
+                fail = layer[f] if fail is None else min(fail, layer[f])
+        if fail is not None:
+            return None, fail - 1
+        props = nb
+        memo = {}
+
+        def usable(g):
+            # a prop that can go in now and come out after this cast
+            return not rel.above(g, SX) and blk(g, hmin2) >= hmin2
+
+        def supportable(g):
+            r = memo.get(g)
+            if r is None:
+                if rel.sheet_support[g] or rel.down[g] & (S | props):
+                    r = True
+                else:
+                    r = any(usable(h) and supportable(h) for h in bits(rel.down[g] & ~SX))
+                memo[g] = r
+            return r
+
+        def hold(f):
+            nonlocal props
+            if rel.sheet_support[f] or rel.down[f] & (S | props):
+                return True
+            cand = sorted(bits(rel.down[f] & ~SX),
+                          key=lambda g: (-rel.down_overlap.get((f, g), 0.0), g))
+            for g in cand:
+                if usable(g) and supportable(g):
+                    props |= 1 << g
+                    return hold(g)
+            return False
+
+        for f in bits(nb):
+            if not hold(f):
+                fail = layer[f] if fail is None else min(fail, layer[f])
+        if fail is not None:
+            return None, fail - 1
+        return Phase(material, X, H, props, hmin2), None
+
+    def _closed_sets(self, ready, cap):
+        """Every non-empty down-closed subset of `ready` (stacking order),
+        or None beyond `cap`."""
+        rel = self.rel
+        order = bits(ready)
+        out = []
+        down = rel.down
+
+        def rec(i, X):
+            if len(out) > cap:
+                return
+            if i == len(order):
+                if X:
+                    out.append(X)
+                return
+            e = order[i]
+            rec(i + 1, X)
+            if not (down[e] & ready & ~X):
+                rec(i + 1, X | (1 << e))
+
+        rec(0, 0)
+        return None if len(out) > cap else out
+
+    def _ready(self, S, m, allowed):
+        """Empty elements of m whose stacked-below elements are cured or
+        themselves ready of m (nothing else can ever be under a cast)."""
+        rel = self.rel
+        E = rel.mat_mask[m] & allowed & ~S
+        ready = 0
+        ok = S | ready
+        for e in bits(E):
+            if not (rel.down[e] & ~(S | ready)):
+                ready |= 1 << e
+        return ready
+
+    def moves(self, S, hminS, allowed, last_material, goal=None):
+        """Castable sets after S, best first; none that strands an element
+        (S itself is not stranded)."""
+        rel = self.rel
+        goal = allowed if goal is None else goal
+        found = {}
+        for m in rel.materials:
+            ready = self._ready(S, m, allowed)
+            if not ready:
+                continue
+            sets = None
+            if self.complete:
+                sets = self._closed_sets(ready, COMPLETE_CAP)
+                if sets is None:
+                    self.exhaustive = False
+            if sets is not None:
+                for X in sets:
+                    ph, _ = self.phase(S, X, hminS, m)
+                    if ph:
+                        found[X] = ph
+            else:
+                for ph in self._heuristic(S, hminS, m, ready):
+                    found.setdefault(ph.X, ph)
+        out = []
+        for p in found.values():
+            # the stack rising strands anything; else only X's material splits
+            mats = None if p.hmin > hminS else (p.material,)
+            if not self.stranded(S | p.X, p.hmin, goal, mats):
+                out.append(p)
+        out.sort(key=lambda p: (-_popcount(p.X), p.material != last_material, p.X))
+        return out
+
+    def _heuristic(self, S, hminS, m, ready, per_group=3):
+        """Large castable sets of m: each stacked group of ready elements cut
+        at the highest layers where it can be cast (up to `per_group` cuts),
+        and the cuts of one height merged."""
+        rel = self.rel
+        by_h = {}
+        for Q in rel.components(ready):
+            h = rel.top_layer(Q)
+            low = rel.layer[(Q & -Q).bit_length() - 1]
+            got_cuts = 0
+            while h >= low and got_cuts < per_group:
+                part = Q & rel.below[h + 1]
+                pieces = [c for c in rel.components(part) if c & rel.layer_mask[h]]
+                if not pieces:
+                    h -= 1
+                    continue
+                X = 0
+                for c in pieces:
+                    X |= c
+                ph, cut = self.phase(S, X, hminS, m)
+                if ph:
+                    by_h.setdefault(h, []).append(ph)
+                    got_cuts += 1
+                    h -= 1
+                    continue
+                if len(pieces) > 1:
+                    got = [p for p in (self.phase(S, c, hminS, m)[0] for c in pieces) if p]
+                    if got:
+                        by_h.setdefault(h, []).extend(got)
+                        got_cuts += 1
+                if cut < 0:
+                    break
+                h = min(h - 1, cut)
+        out = []
+        for h in sorted(by_h, reverse=True):
+            phs = by_h[h]
+            if len(phs) > 1:
+                X = 0
+                for p in phs:
+                    X |= p.X
+                ph, _ = self.phase(S, X, hminS, m)
+                if ph:
+                    out.append(ph)
+            out.extend(phs)
+        return out
+
+    def stranded(self, S, hmin, goal, materials=None):
+        """Some empty element can never be cast: the stack can no longer
+        come down to the top of any compartment it could be poured in
+        (a same-material group of empty elements reaching up far enough)."""
+        if hmin <= 1:
+            return False
+        rel = self.rel
+        need = rel.below[hmin - 1]     # tops below layer hmin-1 are too low
+        for m in (rel.materials if materials is None else materials):
+            E = rel.mat_mask[m] & goal & ~S
+            low = E & need
+            while low:
+                b = low & -low
+                comp = rel.components(b, within=E)[0]
+                if rel.top_layer(comp) < hmin - 1:
+                    return True
+                low &= ~comp
+        return False
+
+    # ------------------------------------------------------------ search
+
+    def _check_time(self):
+        self._tick += 1
+        now = time.perf_counter()
+        if now > self.deadline or (self.soft is not None and now > self.soft and self.improved):
+            self.timed_out = True
+            raise _Timeout()
+        if self._tick % 256 == 0 and self.progress.report(self.states, "planning") is False:
+            self.timed_out = self.cancelled = True
+            raise _Timeout()
+
+    def run(self, S0=0, goal=None, allowed=None, incumbent=None):
+        """Depth-first branch and bound from cured set S0 until every
+        element of `goal` is cured, casting only elements of `allowed`.
+        Returns True when the search finished (the answer is proven
+        within its branches)."""
+        rel = self.rel
+        goal = rel.full if goal is None else goal
+        allowed = goal if allowed is None else allowed
+        if incumbent is not None:
+            self.best = list(incumbent)
+            self.best_casts = len(incumbent)
+        path = []
+
+        def dfs(S, g, hmin, last, hint):
+            # hint: an upper bound of the lower bound at S (the parent's:
+            # curing more never raises it), so the bound is only computed
+            # where it can prune
+            self.states += 1
+            self._check_time()
+            if not (goal & ~S):
+                if self.best_casts is None or g < self.best_casts:
+                    self.best_casts = g
+                    self.best = list(path)
+                    self.improved = True
+                return
+            lb, exact = hint, False
+            if self.best_casts is not None and g + lb >= self.best_casts:
+                lb, exact = self.lower_bound(S, goal), True
+                if g + lb >= self.best_casts:
+                    return
+            key = S
+            prev = self.seen.get(key)
+            if prev is not None and prev <= g:
+                return
+            self.seen[key] = g
+            for ph in self.moves(S, hmin, allowed, last, goal):
+                path.append(ph)
+                dfs(S | ph.X, g + 1, ph.hmin, ph.material, lb)
+                path.pop()
+                if self.best_casts is not None and g + lb >= self.best_casts:
+                    if not exact:
+                        lb, exact = self.lower_bound(S, goal), True
+                    if g + lb >= self.best_casts:
+                        return
+
+        import sys
+        old = sys.getrecursionlimit()
+        sys.setrecursionlimit(max(old, 4 * rel.n + 1000))
+        try:
+            h0 = rel.hmin(S0)
+            if not self.stranded(S0, h0, goal):
+                dfs(S0, 0, h0, None, self.lower_bound(S0, goal))
+            return True
+        except _Timeout:
+            return False
+        finally:
+            sys.setrecursionlimit(old)
+
+
+# ---------------------------------------------------------------- baseline
+
+def baseline(rel):
+    """Layer by layer: H = k+1, one cast per material of layer k, the other
+    materials' elements that touch it propped. Always valid."""
+    s = Search(rel, float("inf"), complete=False)
+    S = 0
+    hmin = 0
+    out = []
+    for k in range(rel.n_layers):
+        for m in rel.materials:
+            X = rel.layer_mask[k] & rel.mat_mask[m]
+            if not X:
+                continue
+            ph, _ = s.phase(S, X, hmin, m)
+            if ph is None:
+                # degenerate geometry (slivers below eps): keep the order,
+                # prop every other element of the layer
+                others = rel.layer_mask[k] & ~S & ~X
+                ph = Phase(m, X, k + 1, others, max(hmin, max(rel.hb[x] for x in bits(X))))
+            out.append(ph)
+            S |= X
+            hmin = ph.hmin
+    return out
+
+
+def window_size(rel):
+    """Layers per window: about 16 elements each, so each window is
+    searched with every castable set as a branch."""
+    per_layer = max(1.0, rel.n / max(1, rel.n_layers))
+    return max(2, min(rel.n_layers, int(round(16.0 / per_layer))))
+
+
+def windows(rel, deadline, size, progress=_progress.NULL):
+    """The method's group mode: plan `size` layers at a time, everything
+    below already cured, each window searched on its own (its share of
+    the time left). Returns (phases, states explored)."""
+    out = []
+    S = 0
+    k = 0
+    states = 0
+    while k < rel.n_layers:
+        hi = min(rel.n_layers, k + size)
+        goal = rel.below[hi]
+        now = time.perf_counter()
+        left = max(1, -(-(rel.n_layers - k) // size))
+        share = now + max(0.0, deadline - now) / left
+        s = Search(rel, share, progress, complete=True)
+        inc = _baseline_from(rel, S, k, hi)
+        s.run(S0=S, goal=goal, allowed=goal, incumbent=inc)
+        states += s.states
+        out.extend(s.best)
+        for ph in s.best:
+            S |= ph.X
+        k = hi
+    return out, states
+
+
+def _baseline_from(rel, S, lo, hi):
+    s = Search(rel, float("inf"), complete=False)
+    hmin = rel.hmin(S)
+    out = []
+    for k in range(lo, hi):
+        for m in rel.materials:
+            X = rel.layer_mask[k] & rel.mat_mask[m] & ~S
+            if not X:
+                continue
+            ph, _ = s.phase(S, X, hmin, m)
+            if ph is None:
+                others = rel.layer_mask[k] & ~S & ~X
+                ph = Phase(m, X, k + 1, others, max(hmin, max(rel.hb[x] for x in bits(X))))
+            out.append(ph)
+            S |= X
+            hmin = ph.hmin
+    return out
+
+
+def improve(rel, phases, deadline, progress=_progress.NULL, seed=0, segment=8, sub_time=0.25):
+    """Re-plan stretches of a valid cast sequence: the casts i..j-1 take
+    the cured set from S_i to S_j; any shorter way between the same two
+    cured sets keeps the rest valid (what can follow depends only on the
+    cured set). Each stretch is searched exactly, with every castable set
+    as a branch. Returns (phases, states explored)."""
+    import random
+    rng = random.Random(seed)
+    phases = list(phases)
+    states = 0
+    start = 0
+    gained_in_sweep = False
+    seg = segment
+    while time.perf_counter() < deadline and len(phases) > 1:
+        if start >= len(phases) - 1:
+            # a sweep done: after one without gain look at longer stretches
+            if not gained_in_sweep:
+                if seg >= len(phases):
+                    break       # the whole sequence was searched at once
+                seg += max(2, seg // 2)
+            gained_in_sweep = False
+            start = rng.randrange(0, max(1, min(seg // 2, len(phases) - 1)))
+            continue
+        cum = [0]
+        for ph in phases:
+            cum.append(cum[-1] | ph.X)
+        i = start
+        j = min(len(phases), i + seg)
+        s = Search(rel, min(deadline, time.perf_counter() + sub_time), progress, complete=True)
+        s.run(S0=cum[i], goal=cum[j], allowed=cum[j] & ~cum[i], incumbent=phases[i:j])
+        states += s.states
+        if s.best_casts < j - i:
+            phases = phases[:i] + s.best + phases[j:]
+            gained_in_sweep = True
+            continue
+        if s.cancelled or (s.timed_out and time.perf_counter() >= deadline):
+            break
+        start += max(1, seg // 2)
+    return phases, states
+
+
+# ---------------------------------------------------------------- cures
+
+def group_cures(rel, phases, deadline=None, lookahead=8):
+    """Casts at the same stack height whose compartments never touch share
+    one cure: both stand liquid in one prop setup. A later cast is pulled
+    forward into a group when the casts it jumps over stay castable; one
+    of the group's own material is poured in the same cast (one cast
+    fewer). Returns [[members (Phase per cast)], joint Phase] in order."""
+    s = Search(rel, float("inf"), complete=False)
+    phases = list(phases)
+    groups = []
+    S = 0
+    hmin = 0
+    i = 0
+    while i < len(phases):
+        ph = phases[i]
+        members = [ph]
+        joint = ph
+        U = ph.X
+        near = 0
+        for x in bits(U):
+            near |= rel.adj[x]
+        j = i + 1
+        while j < len(phases) and j <= i + lookahead:
+            if deadline is not None and time.perf_counter() > deadline and j > i + 1:
+                break
+            q = phases[j]
+            if q.H != joint.H or (near & q.X):
+                j += 1
+                continue
+            merged, _ = s.phase(S, U | q.X, hmin, None)
+            if merged is None or merged.H != joint.H:
+                j += 1
+                continue
+            # the casts jumped over must still be castable with q already cured
+            Sm, hm = S | U | q.X, merged.hmin
+            redo = []
+            for r in phases[i + 1:j]:
+                rp, _ = s.phase(Sm, r.X, hm, r.material)
+                if rp is None:
+                    break
+                redo.append(rp)
+                Sm |= r.X
+                hm = rp.hmin
+            if len(redo) != j - i - 1:
+                j += 1
+                continue
+            same = next((k for k, mm in enumerate(members) if mm.material == q.material), None)
+            if same is not None:
+                mm = members[same]
+                members[same] = Phase(mm.material, mm.X | q.X, mm.H, merged.props, merged.hmin)
+            else:
+                members.append(q)
+            joint = merged
+            U |= q.X
+            for x in bits(q.X):
+                near |= rel.adj[x]
+            phases = phases[:i + 1] + redo + phases[j + 1:]
+        groups.append([members, joint])
+        S |= U
+        hmin = joint.hmin
+        i += 1
+    return groups
+
+
+# ---------------------------------------------------------------- steps
+
+class _Builder:
+    """Turns cast groups into steps: sheet and prop moves between casts."""
+
+    def __init__(self, rel):
+        self.rel = rel
+        self.H = 0
+        self.props = 0
+        self.S = 0
+        self.steps = []
+        inst = rel.instance
+        self.pending_components = sorted(inst.components, key=lambda c: (c.layers[0], c.id))
+        self.touched_layers = set()
+
+    def _blk(self, p, cap):
+        return self.rel.blocker_capped(p, cap)
+
+    def transition(self, H_to, P_to):
+        rel = self.rel
+        layer = rel.layer
+        keep = self.props & P_to
+        # props that have to come out: unwanted ones, and kept ones in the
+        # way of a prop going in or out beneath them
+        while True:
+            rem = self.props & ~keep
+            new = P_to & ~keep
+            changed = rem | new
+            L = min(self.H, H_to)
+            for p in bits(changed):
+                L = self._blk(p, L)
+            drop = 0
+            for p in bits(keep):
+                if layer[p] >= L:
+                    drop |= 1 << p
+            for p in bits(changed):
+                drop |= rel.above(p, keep)
+            if not drop:
+                break
+            keep &= ~drop
+        rem = self.props & ~keep
+        new = P_to & ~keep
+        # lift, pulling props out on the way down (top first)
+        while True:
+            progressed = True
+            while progressed:
+                progressed = False
+                for p in sorted(bits(rem), key=lambda q: (-layer[q], q)):
+                    if layer[p] < self.H <= self._blk(p, self.H) and not rel.above(p, self.props):
+                        self.steps.append({"op": "remove_prop", "element": rel.ids[p]})
+                        self.props &= ~(1 << p)
+                        rem &= ~(1 << p)
+                        progressed = True
+            if self.H <= L and not rem:
+                break
+            T = L
+            for p in bits(rem):
+                T = max(T, layer[p] + 1)
+            if T >= self.H:
+                raise RuntimeError("a prop cannot be pulled out")
+            self.steps.append({"op": "remove_sheets", "to": T})
+            self.H = T
+        # build up, putting props in at the highest stack that still reaches them
+        pending = new
+        while True:
+            ins = [p for p in bits(pending) if layer[p] < self.H <= self._blk(p, self.H)]
+            ins.sort(key=lambda p: (layer[p], p))
+            for p in ins:
+                held = rel.sheet_support[p] or (rel.down[p] & (self.S | self.props))
+                if not held:
+                    continue
+                self.steps.append({"op": "insert_prop", "element": rel.ids[p]})
+                self.props |= 1 << p
+                pending &= ~(1 << p)
+            if self.H >= H_to and not pending:
+                break
+            T = H_to
+            for p in bits(pending):
+                T = self._blk(p, T)
+            if T <= self.H:
+                raise RuntimeError("prop cannot be placed")
+            self.steps.append({"op": "add_sheets", "to": T})
+            self.H = T
+        if self.H != H_to:
+            raise RuntimeError("stack height mismatch")
+
+    def book_components(self, X):
+        rel = self.rel
+        touched = {rel.layer[x] for x in bits(X)}
+        left = []
+        for c in self.pending_components:
+            first, last = c.layers[0], c.layers[-1]
+            hit = any(first <= k <= last for k in touched) or any(
+                first <= k <= last for k in self.touched_layers)
+            if hit and last < self.H:
+                self.steps.append({"op": "insert_component", "id": c.id})
+            else:
+                left.append(c)
+        self.pending_components = left
+        self.touched_layers |= touched
+
+    def cast_group(self, members, joint):
+        rel = self.rel
+        self.transition(joint.H, joint.props)
+        U = 0
+        for ph in members:
+            U |= ph.X
+        self.book_components(U)
+        minutes = 0.0
+        for ph in members:
+            ids = [rel.ids[i] for i in bits(ph.X)]
+            self.steps.append({"op": "cast", "material": ph.material, "elements": ids,
+                               "volume_ml": round(rel.volume_ml(ph.X), 6)})
+            mat = rel.instance.materials.get(ph.material)
+            minutes = max(minutes, float(mat.cure_minutes) if mat else 0.0)
+        self.steps.append({"op": "cure", "minutes": int(minutes) if minutes == int(minutes) else minutes})
+        self.S |= U
+
+    def finish(self):
+        if self.props:
+            self.transition(self.H, 0)
+        for c in self.pending_components:
+            if c.layers[-1] >= self.H:
+                self.steps.append({"op": "add_sheets", "to": c.layers[-1] + 1})
+                self.H = c.layers[-1] + 1
+            self.steps.append({"op": "insert_component", "id": c.id})
+        self.pending_components = []
+        self.steps.append({"op": "demold"})
+        return self.steps
+
+
+def build_steps(rel, groups):
+    b = _Builder(rel)
+    for members, joint in groups:
+        b.cast_group(members, joint)
+    return b.finish()
+
+
+# ---------------------------------------------------------------- entry
+
+def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0):
+    """-> model.Plan: the fewest-cast buildup found within `time_limit`
+    seconds (proven minimal when summary.optimal), never "no plan"."""
+    t0 = time.perf_counter()
+    progress.stage("planning")
+    rel = Relations(instance)
+    # the search stops a little early: grouping the cures and writing the
+    # steps must fit in the time limit too
+    deadline = t0 + 0.92 * max(0.0, float(time_limit))
+    end = t0 + max(0.0, float(time_limit))
+    base = baseline(rel)
+    lb0 = Search(rel, deadline).lower_bound(0)
+    note = ""
+    fallback = False
+    optimal = False
+    states = 0
+
+    best = base
+    T = float(time_limit)
+    if rel.n and len(base) > lb0:
+        # the whole instance first: proves the optimum on small and medium
+        # instances, gives a good plan quickly on large ones
+        small = rel.n <= SMALL
+        s = Search(rel, t0 + (0.7 if small else 0.8) * T, progress, complete=rel.n <= COMPLETE_UP_TO)
+        if not small:
+            s.soft = t0 + 0.35 * T
+        finished = s.run(incumbent=base)
+        states += s.states
+        found = s.best_casts < len(base)
+        if found:
+            best = s.best
+        optimal = finished and s.exhaustive
+        if (not (finished and s.exhaustive) and not s.cancelled and len(best) > lb0
+                and time.perf_counter() < deadline):
+            # then re-plan stretches of the best sequence until the time is up
+            better, st = improve(rel, best, deadline, progress, seed=seed)
+            states += st
+            if len(better) < len(best):
+                best = better
+            if not found:
+                fallback = True
+                note = ("the search over the whole instance found no plan better than layer by layer "
+                        "in time; stretches of layers were re-planned one at a time")
+        elif not finished and not found:
+            fallback = True
+            note = "layer-by-layer plan: the search found nothing better in time"
+    try:
+        groups = group_cures(rel, best, end)
+        steps = build_steps(rel, groups)
+    except RuntimeError as exc:
+        # a sheet or prop move the phases promised but the step builder could
+        # not realise: keep the always-valid layer-by-layer plan instead
+        best, fallback, optimal = base, True, False
+        note = f"layer-by-layer plan (internal: {exc})"
+        steps = build_steps(rel, group_cures(rel, base, end))
+    casts = sum(1 for st in steps if st["op"] == "cast")
+    if casts <= lb0:
+        optimal = True
+    search_ms = (time.perf_counter() - t0) * 1000.0
+    summary = {
+        "casts": casts,
+        "cures": sum(1 for st in steps if st["op"] == "cure"),
+        "sheet_ops": sum(1 for st in steps if st["op"] in ("add_sheets", "remove_sheets")),
+        "prop_ops": sum(1 for st in steps if st["op"] in ("insert_prop", "remove_prop")),
+        "lower_bound_casts": lb0,
+        "optimal": bool(optimal),
+        "search_ms": round(search_ms, 1),
+        "states_explored": states,
+        "rules": RULES,
+        "fallback": fallback,
+        "gap": casts - lb0,
+    }
+    if note:
+        summary["note"] = note
+    progress.report(states, "planned")
+    return Plan(instance, steps, summary)

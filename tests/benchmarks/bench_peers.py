@@ -1,0 +1,523 @@
+"""StackMold side by side with what a mold maker would otherwise use, in the
+same run, on the same models and the same planes:
+
+  a. mesh sections to polygons: StackMold's slicer vs FreeCAD's
+     Mesh.crossSections + faces vs trimesh's section_multiplane + shapely
+  b. exact B-rep sections: StackMold's OCP section vs FreeCAD's
+     Part.Shape.slices + faces
+  c. end to end on the bunny at 3 mm: `stackmold build` vs Lamina
+     (`python -m core.plan --mode stacked` + `python -m core.export --fmt svg`)
+
+    .venv/bin/python tests/benchmarks/bench_peers.py [--quick] [--write-results]
+
+Every model is turned to stand on its base, scaled to 100 mm tall and cut
+by 33 planes, one per 3 mm sheet at its mid-height. Meshes with open or
+duplicate triangles are repaired once (as `--repair` does) and every tool
+gets the same repaired mesh, so they all cut the same closed surface.
+
+The peers run in their own interpreters as subprocesses that print JSON:
+FreeCAD in /usr/bin/python3, trimesh and Lamina each in a venv of their own
+under $STACKMOLD_BENCH_DIR (default: <system temp>/stackmold-bench), made on
+the first run and reused later. Neither is a dependency of StackMold. A peer
+that cannot be installed or run is reported as "peer unavailable: why".
+
+Times are the best of a few repeats (the machine is shared); file reading is
+not timed for any tool in a and b. Prints a markdown table; asserts nothing.
+"""
+
+import argparse
+import json
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[1]
+sys.path.insert(0, str(REPO))
+
+from StackMold.core import meshio, slicer  # noqa: E402
+
+MODELS = REPO.parent / "shared" / "models"
+WORK = Path(os.environ.get("STACKMOLD_BENCH_DIR", Path(tempfile.gettempdir()) / "stackmold-bench"))
+FREECAD_PYTHON = "/usr/bin/python3"
+FREECAD_LIB = "/usr/lib/freecad-python3/lib"
+
+HEIGHT = 100.0       # mm, every model
+THICKNESS = 3.0      # mm sheets -> 33 layers
+LAYERS = int(round(HEIGHT / THICKNESS))
+PLANES = (np.arange(LAYERS) + 0.5) * THICKNESS
+
+# name, file, the file's up axis (the bunny scan is Y-up)
+MESH_MODELS = [
+    ("bunny", "bunny.ply", 1),
+    ("teapot", "teapot.stl", 2),
+    ("suzanne", "suzanne.ply", 2),
+    ("20mm-xyz-cube", "20mm-xyz-cube.stl", 2),
+]
+BREP_MODEL = "featuretype.STEP"
+TORUS_TRIANGLES = 500_000
+
+PEER_VENVS = {
+    # venv folder: (packages to install, import that proves it works)
+    "venv-trimesh": (["trimesh", "shapely", "networkx", "rtree", "scipy"], "import trimesh, shapely, networkx"),
+    "venv-lamina": (["lamina3d"], "import core.plan, core.export"),
+}
+
+
+def machine():
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return (f"{platform.system()} {platform.release()}, {os.cpu_count()} cores, {cpu}, "
+            f"Python {platform.python_version()}")
+
+
+# ------------------------------------------------------------------ models
+
+def write_stl(path, V, F):
+    """Binary STL (what every peer reads)."""
+    V = np.asarray(V, dtype=np.float64)
+    F = np.asarray(F, dtype=np.int64)
+    tri = V[F]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    ln = np.linalg.norm(n, axis=1, keepdims=True)
+    n = np.divide(n, ln, out=np.zeros_like(n), where=ln > 0)
+    rec = np.zeros(len(F), dtype=[("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+    rec["n"] = n
+    rec["v"] = tri
+    with open(path, "wb") as f:
+        f.write(b"stackmold benchmark model".ljust(80, b" "))
+        f.write(np.uint32(len(F)).tobytes())
+        f.write(rec.tobytes())
+
+
+def standing(mesh, up):
+    """Turn the file's up axis to +Z, scale to HEIGHT and put it on z = 0,
+    centred in x and y."""
+    V = mesh.vertices
+    if up == 1:     # Y-up -> Z-up, a proper rotation (x, y, z) -> (x, -z, y)
+        V = np.column_stack([V[:, 0], -V[:, 2], V[:, 1]])
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    s = HEIGHT / (hi[2] - lo[2])
+    c = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, lo[2]])
+    return meshio.Mesh((V - c) * s, mesh.triangles, mesh.name)
+
+
+def torus(triangles=TORUS_TRIANGLES, R=35.0, r=HEIGHT / 2):
+    """A standing ring torus (axis along Y) of about `triangles` triangles,
+    HEIGHT tall: sections with holes through its middle layers."""
+    n = int(round(np.sqrt(triangles / 2)))
+    u = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    v = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    uu, vv = np.meshgrid(u, v, indexing="ij")
+    ring = R + (r * 0.999) * np.cos(vv)
+    # axis along Y: the ring lies in the XZ plane
+    V = np.stack([ring * np.cos(uu), (r * 0.999) * np.sin(vv), ring * np.sin(uu)], axis=-1).reshape(-1, 3)
+    i, j = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    a = i * n + j
+    b = ((i + 1) % n) * n + j
+    c = ((i + 1) % n) * n + (j + 1) % n
+    d = i * n + (j + 1) % n
+    F = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+    m = meshio.Mesh(V, F, "torus")
+    if meshio.signed_volume(m) < 0:
+        m = meshio.Mesh(V, F[:, ::-1], "torus")
+    lo, hi = m.bounds
+    return meshio.Mesh(m.vertices - [0, 0, lo[2]], m.triangles, "torus")
+
+
+def prepare_meshes(folder, quick):
+    """[(name, Mesh, stl path, note)]: each model standing, 100 mm tall,
+    repaired once when it is not closed, written as STL for the peers."""
+    folder.mkdir(parents=True, exist_ok=True)
+    out = []
+    for name, fname, up in MESH_MODELS:
+        src = MODELS / fname
+        if not src.exists():
+            print(f"model missing: {src}")
+            continue
+        mesh = standing(meshio.read_mesh(src), up)
+        note = ""
+        report = meshio.check_mesh(mesh, intersections=False)
+        if report.problems(*mesh.bounds):
+            mesh, changes = meshio.repair(mesh)
+            note = "repaired: " + "; ".join(changes)
+            mesh = standing(mesh, 2)    # closing holes can move the base
+        path = folder / f"{name}.stl"
+        write_stl(path, mesh.vertices, mesh.triangles)
+        # read back: StackMold cuts the very file the peers cut (float32 STL)
+        out.append((name, meshio.read_mesh(path), path, note))
+    if not quick:
+        path = folder / "torus-500k.stl"
+        m = torus()
+        write_stl(path, m.vertices, m.triangles)
+        out.append(("torus (synthetic)", meshio.read_mesh(path), path, ""))
+    return out
+
+
+# ------------------------------------------------------------------- peers
+
+def peer_venv(name, install=True):
+    """(python path, None) or (None, why unavailable)."""
+    pkgs, probe = PEER_VENVS[name]
+    folder = WORK / name
+    py = folder / "bin" / "python"
+
+    def works():
+        if not py.exists():
+            return False
+        return subprocess.run([str(py), "-c", probe], cwd=tempfile.gettempdir(),
+                              capture_output=True).returncode == 0
+
+    if works():
+        return str(py), None
+    if not install:
+        return None, f"no venv at {folder} (run without --no-install)"
+    print(f"setting up {folder} ({' '.join(pkgs)}) ...", flush=True)
+    WORK.mkdir(parents=True, exist_ok=True)
+    base = getattr(sys, "_base_executable", None) or sys.executable
+    r = subprocess.run([base, "-m", "venv", "--clear", str(folder)], capture_output=True, text=True)
+    if r.returncode != 0:
+        return None, f"cannot create a venv: {(r.stderr or r.stdout).strip().splitlines()[-1:]}"
+    r = subprocess.run([str(py), "-m", "pip", "install", "-q", *pkgs], capture_output=True, text=True)
+    if r.returncode != 0:
+        last = [l for l in (r.stderr or r.stdout).strip().splitlines() if "WARNING" not in l][-1:]
+        return None, f"pip install {' '.join(pkgs)} failed: {' '.join(last)}"
+    if not works():
+        return None, f"{pkgs[0]} installed but `{probe}` fails"
+    return str(py), None
+
+
+def run_peer(python, script, job, timeout=1800, env=None):
+    """Run a peer script on a job; (result dict, None) or (None, why)."""
+    WORK.mkdir(parents=True, exist_ok=True)
+    fd, job_path = tempfile.mkstemp(prefix="job-", suffix=".json", dir=WORK)
+    with os.fdopen(fd, "w") as f:
+        json.dump(job, f)
+    try:
+        r = subprocess.run([python, str(HERE / "peers" / script), job_path], capture_output=True,
+                           text=True, timeout=timeout, cwd=tempfile.gettempdir(), env=env)
+    except subprocess.TimeoutExpired:
+        return None, f"{script} took longer than {timeout} s"
+    except OSError as exc:
+        return None, f"cannot run {python}: {exc.strerror}"
+    finally:
+        os.unlink(job_path)
+    lines = [l for l in r.stdout.splitlines() if l.startswith("{")]
+    if r.returncode != 0 or not lines:
+        tail = (r.stderr or r.stdout).strip().splitlines()[-1:] or [f"exit {r.returncode}"]
+        return None, f"{script} failed: {tail[0]}"
+    return json.loads(lines[-1]), None
+
+
+def freecad_available():
+    if not os.path.exists(FREECAD_PYTHON):
+        return f"{FREECAD_PYTHON} not found"
+    r = subprocess.run([FREECAD_PYTHON, "-c", f"import sys; sys.path.append({FREECAD_LIB!r}); "
+                        "import FreeCAD, Mesh, Part"], capture_output=True, text=True)
+    if r.returncode != 0:
+        return "FreeCAD does not import: " + ((r.stderr.strip().splitlines() or ["?"])[-1])
+    return None
+
+
+# ------------------------------------------------------------- StackMold
+
+def best(times):
+    return min(times) if times else float("nan")
+
+
+def stackmold_mesh(mesh, repeat):
+    """Slice as layering does (slicer.slice_mesh at the mid-planes), on a
+    fresh Mesh each time so its edge and body tables are built in the time."""
+    times, secs = [], None
+    for _ in range(repeat):
+        m = meshio.Mesh(mesh.vertices, mesh.triangles, mesh.name)
+        t = time.perf_counter()
+        secs = slicer.slice_mesh(m, PLANES)
+        times.append(time.perf_counter() - t)
+    area = float(sum(p.area for p in secs.polygons))
+    return {"times": times, "area": area, "fallback": len(secs.fallback_planes)}
+
+
+def brep_placement(path):
+    """(OCP shape standing on z = 0, HEIGHT tall; scale; translation) for
+    the STEP file, so FreeCAD can place its own copy identically."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Transform
+    from OCP.gp import gp_Pnt, gp_Trsf, gp_Vec
+    from StackMold.core.occ import shapes
+    shape = shapes.read_shape(path)
+    lo, hi = shapes.bounds(shape)
+    s = HEIGHT / (hi[2] - lo[2])
+    trsf = gp_Trsf()
+    trsf.SetScale(gp_Pnt(0, 0, 0), s)
+    shape = BRepBuilderAPI_Transform(shape, trsf, True).Shape()
+    lo, hi = shapes.bounds(shape)
+    t = (-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2])
+    shape = shapes.translated(shape, *t)
+    return shape, s, t
+
+
+def stackmold_brep(shape, repeat, tolerance):
+    """Exact sections as layering does: occ.section.section per mid-plane."""
+    from StackMold.core.occ import section
+    times, secs = [], None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        secs = [section.section(shape, z, tolerance) for z in PLANES]
+        times.append(time.perf_counter() - t)
+    area = float(sum(p.area for s in secs for p in s.polygons))
+    return {"times": times, "area": area, "faces": sum(len(s.faces) for s in secs)}
+
+
+# ---------------------------------------------------------------- tables
+
+def fmt_s(x):
+    if x != x:
+        return "-"
+    return f"{x * 1000:.0f} ms" if x < 10 else f"{x:.1f} s"
+
+
+def ratio(peer, ours):
+    if peer != peer or ours != ours or ours <= 0:
+        return "-"
+    return f"{peer / ours:.1f}x"
+
+
+def area_gap(areas):
+    """Largest relative difference of a peer's total section area from
+    StackMold's: they all cut the same surface, so it should be small."""
+    ref = areas[0]
+    gaps = [abs(a - ref) / ref for a in areas[1:] if a == a and ref > 0]
+    return f"{max(gaps) * 100:.2f}%" if gaps else "-"
+
+
+def mesh_table(meshes, ours, fc, tm, fc_why, tm_why):
+    rows = ["| model | triangles | StackMold | FreeCAD crossSections + faces | trimesh section_multiplane + shapely "
+            "| speed-up vs FreeCAD | speed-up vs trimesh | area gap |",
+            "|---|---:|---:|---:|---:|---:|---:|---:|"]
+    notes = []
+    for name, mesh, _, note in meshes:
+        o = ours[name]
+        t_o = best(o["times"])
+        areas = [o["area"]]
+        cells = []
+        for res, why in ((fc, fc_why), (tm, tm_why)):
+            r = (res or {}).get("meshes", {}).get(name)
+            if r is None or "error" in r:
+                cells.append(float("nan"))
+                areas.append(float("nan"))
+                if r is not None:
+                    notes.append(f"{name}: {r['error']}")
+            else:
+                cells.append(best(r["times"]))
+                areas.append(r["area"])
+        if len(areas) == 3 and any(abs(a - areas[0]) > 1e-3 * areas[0] for a in areas[1:] if a == a):
+            notes.append(f"{name}: total section area StackMold {areas[0]:.1f}, FreeCAD {areas[1]:.1f}, "
+                         f"trimesh {areas[2]:.1f} mm²")
+        rows.append(f"| {name} | {len(mesh.triangles):,} | {fmt_s(t_o)} | {fmt_s(cells[0])} | {fmt_s(cells[1])} "
+                    f"| {ratio(cells[0], t_o)} | {ratio(cells[1], t_o)} | {area_gap(areas)} |")
+        if note:
+            notes.append(f"{name}: {note}")
+        if o["fallback"]:
+            notes.append(f"{name}: StackMold rebuilt {o['fallback']} plane(s) with polygonize (open or "
+                         "non-manifold there)")
+    for who, why in (("FreeCAD", fc_why), ("trimesh", tm_why)):
+        if why:
+            notes.append(f"{who}: peer unavailable: {why}")
+    return rows, notes
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="small models only, fewer repeats, no end to end")
+    ap.add_argument("--repeat", type=int, default=5, help="repeats per measurement (best is kept; default 5)")
+    ap.add_argument("--no-install", action="store_true", help="do not create the peer venvs")
+    ap.add_argument("--no-e2e", action="store_true", help="skip the end-to-end comparison with Lamina")
+    ap.add_argument("--write-results", action="store_true", help=f"also write the tables to {HERE / 'RESULTS.md'}")
+    args = ap.parse_args(argv)
+    repeat = 2 if args.quick else max(1, args.repeat)
+    t_start = time.perf_counter()
+
+    out = [f"# StackMold vs peers\n", f"Machine: {machine()}.", "",
+           f"Models standing on their base, {HEIGHT:g} mm tall, {LAYERS} sheets of {THICKNESS:g} mm "
+           f"(planes at the sheet mid-heights); best of {repeat} runs, file reading not timed.", ""]
+
+    # ---- a. mesh sections
+    meshes = prepare_meshes(WORK / "models", args.quick)
+    ours = {}
+    for name, mesh, _, _ in meshes:
+        reps = repeat if len(mesh.triangles) < 100_000 else max(1, min(repeat, 3))
+        ours[name] = stackmold_mesh(mesh, reps)
+    fc_why = freecad_available()
+    fc = None
+    job = {"z": PLANES.tolist(), "repeat": repeat,
+           "meshes": [{"name": n, "path": str(p)} for n, _, p, _ in meshes]}
+    brep_path = MODELS / BREP_MODEL
+    shape = None
+    if brep_path.exists():
+        shape, s, t = brep_placement(brep_path)
+        job["brep"] = {"path": str(brep_path), "scale": s, "translate": list(t), "z": PLANES.tolist()}
+    if not fc_why:
+        print("FreeCAD ...", flush=True)
+        fc, fc_why = run_peer(FREECAD_PYTHON, "freecad_slice.py", job)
+    tm_py, tm_why = peer_venv("venv-trimesh", install=not args.no_install)
+    tm = None
+    if tm_py:
+        print("trimesh ...", flush=True)
+        tm, tm_why = run_peer(tm_py, "trimesh_slice.py", {k: v for k, v in job.items() if k != "brep"})
+    rows, notes = mesh_table(meshes, ours, fc, tm, fc_why, tm_why)
+    versions = []
+    if fc:
+        versions.append(f"FreeCAD {fc['version']} (OCCT {fc['occt']})")
+    if tm:
+        versions.append(f"trimesh {tm['version']}")
+    out += ["## a. Mesh sections to polygons", ""] + rows + [""]
+    out += [f"- {n}" for n in notes]
+    if versions:
+        out += [f"- peers: {', '.join(versions)}"]
+    out.append("")
+
+    # ---- b. B-rep sections
+    out += ["## b. Exact B-rep sections", ""]
+    if shape is None:
+        out += [f"- model missing: {brep_path}", ""]
+    else:
+        from StackMold.core.pipeline import Options
+        o = stackmold_brep(shape, repeat, Options().chordal_tolerance)
+        t_o = best(o["times"])
+        fb = (fc or {}).get("brep")
+        rows = ["| model | StackMold section (faces + polygons) | FreeCAD slices + faces | FreeCAD slices only "
+                "| speed-up vs slices + faces | speed-up vs slices only | area gap |",
+                "|---|---:|---:|---:|---:|---:|---:|"]
+        if fb and "error" not in fb:
+            t_f, t_s = best(fb["times"]), best(fb["slices_only"])
+            rows.append(f"| {BREP_MODEL} | {fmt_s(t_o)} | {fmt_s(t_f)} | {fmt_s(t_s)} | {ratio(t_f, t_o)} "
+                        f"| {ratio(t_s, t_o)} | {area_gap([o['area'], fb['area']])} |")
+            out += rows + [""]
+        else:
+            rows.append(f"| {BREP_MODEL} | {fmt_s(t_o)} | - | - | - | - | - |")
+            why = fb["error"] if fb else fc_why
+            out += rows + ["", f"- FreeCAD: peer unavailable: {why}"]
+        out += [f"- StackMold: {o['faces']} exact faces in {LAYERS} planes, polygons at the default chordal "
+                f"tolerance ({Options().chordal_tolerance} mm)", ""]
+
+    # ---- c. end to end
+    if not (args.quick or args.no_e2e):
+        out += end_to_end(meshes, args)
+
+    out.append(f"(bench_peers.py ran {time.perf_counter() - t_start:.0f} s; peer venvs in {WORK})")
+    text = "\n".join(out) + "\n"
+    print("\n" + text)
+    if args.write_results:
+        (HERE / "RESULTS.md").write_text(text + f"\nCommand: `.venv/bin/python tests/benchmarks/bench_peers.py"
+                                                f"{' --quick' if args.quick else ''} --write-results`\n")
+        print(f"written to {HERE / 'RESULTS.md'}")
+    return 0
+
+
+# ------------------------------------------------------------ end to end
+
+def _wall(cmd, cwd, timeout=1800):
+    t = time.perf_counter()
+    try:
+        r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return float("nan"), f"took longer than {timeout} s"
+    dt = time.perf_counter() - t
+    if r.returncode != 0:
+        tail = [l for l in (r.stderr or r.stdout).strip().splitlines() if l.strip()][-1:] or [f"exit {r.returncode}"]
+        return dt, tail[0]
+    return dt, None
+
+
+def _count(folder, suffix):
+    return sum(1 for _ in Path(folder).rglob(f"*{suffix}")) if Path(folder).exists() else 0
+
+
+def end_to_end(meshes, args):
+    """Wall-clock of whole command lines, interpreter start included, on the
+    same STL (the bunny standing, 100 mm tall): StackMold plans, builds the
+    exact parts and writes the nested SVG sheets; Lamina plans its stacked
+    slices and exports SVG."""
+    out = ["## c. End to end: bunny, 3 mm sheets", ""]
+    bunny = next((m for m in meshes if m[0] == "bunny"), None)
+    if bunny is None:
+        return out + ["- bunny model missing", ""]
+    stl = str(bunny[2])
+    root = WORK / "e2e"
+    if root.exists():
+        shutil.rmtree(root)
+    root.mkdir(parents=True)
+    rows = ["| tool | what it does | wall time | outputs |", "|---|---|---:|---|"]
+    notes = []
+
+    sm_out = root / "stackmold"
+    cmd = [sys.executable, "-m", "StackMold", "build", f"{stl}:resin_black", "--thickness", str(THICKNESS),
+           "--repair", "--out", str(sm_out)]
+    print("stackmold build ...", flush=True)
+    t_sm, err = _wall(cmd, REPO)
+    what = "build: slice, plan, verify, exact parts, SVG/DXF/STL/STEP, manual"
+    if err:
+        notes.append(f"`stackmold build` failed ({err}); measured `stackmold plan` instead")
+        cmd = [sys.executable, "-m", "StackMold", "plan", f"{stl}:resin_black", "--thickness", str(THICKNESS),
+               "--repair", "--json", str(root / "plan.json")]
+        t_sm, err = _wall(cmd, REPO)
+        what = "plan only: slice, plan, write the plan JSON"
+        if err:
+            notes.append(f"`stackmold plan` failed too: {err}")
+            t_sm = float("nan")
+    rows.append(f"| StackMold | {what} | {fmt_s(t_sm)} | {_count(sm_out, '.svg')} SVG, "
+                f"{_count(sm_out, '.dxf')} DXF, {_count(sm_out, '.stl')} STL |")
+
+    lam_py, why = peer_venv("venv-lamina", install=not args.no_install)
+    t_lam = float("nan")
+    if lam_py:
+        lam = root / "lamina"
+        lam.mkdir()
+        print("lamina ...", flush=True)
+        t1, err = _wall([lam_py, "-m", "core.plan", stl, "--mode", "stacked", "--set", f"thickness={THICKNESS:g}",
+                         "--out", str(lam / "bunny")], str(lam))
+        plan = _lamina_plan(lam)
+        if err or plan is None:
+            why = f"core.plan failed: {err or 'no plan JSON written'}"
+        else:
+            t2, err = _wall([lam_py, "-m", "core.export", str(plan), "--fmt", "svg", "--out", str(lam / "cut")],
+                            str(lam))
+            if err:
+                why = f"core.export failed: {err}"
+            else:
+                t_lam = t1 + t2
+                rows.append(f"| Lamina | core.plan --mode stacked ({fmt_s(t1)}) + core.export --fmt svg "
+                            f"({fmt_s(t2)}) | {fmt_s(t_lam)} | {_count(lam / 'cut', '.svg')} SVG |")
+                why = None
+    if why:
+        rows.append("| Lamina | - | - | - |")
+        notes.append(f"Lamina: peer unavailable: {why}")
+    out += rows + [""]
+    out.append(f"- speed-up of StackMold vs Lamina: {ratio(t_lam, t_sm)}")
+    out += [f"- {n}" for n in notes]
+    return out + [""]
+
+
+def _lamina_plan(folder):
+    if (Path(folder) / "bunny.json").exists():   # core.plan --out X writes X.json
+        return Path(folder) / "bunny.json"
+    found = sorted(Path(folder).rglob("*.json"), key=lambda p: (p.name != "plan.json", len(str(p))))
+    return found[0] if found else None
+
+
+if __name__ == "__main__":
+    sys.exit(main())

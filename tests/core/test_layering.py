@@ -1,0 +1,236 @@
+"""Parts -> layered instance: frame, layer grid, overrides, brushes,
+dissolvable fills, components, checks."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import Point, box
+
+from StackMold.core import layering, pipeline
+from StackMold.core.errors import InputError, MeshError, ParameterError, StackMoldError
+from StackMold.core.pipeline import Brush, BrepText, ComponentSpec, Options, PartSpec
+
+MODELS = Path(__file__).resolve().parents[2].parent / "shared" / "models"
+needs_models = pytest.mark.skipif(not MODELS.is_dir(), reason="shared models folder not present")
+
+
+def box_mesh(x0=0, y0=0, z0=0, x1=10, y1=10, z1=10):
+    V = np.array([[x, y, z] for z in (z0, z1) for y in (y0, y1) for x in (x0, x1)], dtype=float)
+    F = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
+                  [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]])
+    return V, F
+
+
+def layered(parts, brushes=(), components=(), **kw):
+    o = Options(**kw)
+    return pipeline.make_instance(pipeline.load_parts(parts, o), brushes, components, o)
+
+
+def check_partition(inst):
+    for k, layer in enumerate(inst.layers):
+        els = layer.elements
+        cav = inst.cavity(k)
+        assert abs(sum(e.area for e in els) - cav.area) < 1e-6 * max(cav.area, 1)
+        for i in range(len(els)):
+            assert els[i].polygon.is_valid and els[i].polygon.geom_type == "Polygon"
+            for j in range(i + 1, len(els)):
+                assert els[i].polygon.intersection(els[j].polygon).area < 1e-6
+
+
+def test_grid_and_ids():
+    L = layered([PartSpec(box_mesh(0, 0, 5, 20, 10, 17), "resin_black")], sheet_thickness=3.0, margin=5)
+    inst = L.instance
+    assert len(inst.layers) == 4
+    assert [(l.z0, l.z1) for l in inst.layers] == [(0, 3), (3, 6), (6, 9), (9, 12)]
+    assert [e.id for e in inst.elements()] == ["e0", "e1", "e2", "e3"]
+    assert inst.outline.equals(box(-5, -5, 25, 15))
+    assert L.translation == (0.0, 0.0, -5.0)
+    # The offset lifts the model within the grid: one more layer here.
+    L2 = layered([PartSpec(box_mesh(0, 0, 5, 20, 10, 17), "resin_black")], layer_offset=1.5)
+    assert len(L2.instance.layers) == 5 and L2.translation[2] == pytest.approx(-3.5)
+
+
+def test_thickness_checks():
+    part = [PartSpec(box_mesh(0, 0, 0, 10, 10, 32), "resin_black")]
+    with pytest.raises(ParameterError) as err:
+        layered(part, sheet_thickness=50)
+    assert "sheet thickness 50 mm is larger than the model (32 mm tall); use at most 32 mm" in str(err.value)
+    with pytest.raises(ParameterError):
+        layered(part, sheet_thickness=0)
+    with pytest.raises(ParameterError) as err:
+        layered(part, sheet_thickness=0.01)
+    assert "more than 2000" in str(err.value)
+    o = Options(sheet_thickness=0.01)
+    L = layering.make_instance(layering.load_parts(part, o), options=o, force=True)
+    assert len(L.instance.layers) == 3200
+
+
+def test_later_part_overrides_and_partition():
+    a = PartSpec(box_mesh(0, 0, 0, 30, 20, 9), "resin_black", "base")
+    b = PartSpec(box_mesh(10, 5, 3, 20, 15, 12), "silicone_blue", "insert")
+    inst = layered([a, b]).instance
+    check_partition(inst)
+    l1 = inst.layers[1]
+    assert sorted(e.material for e in l1.elements) == ["resin_black", "silicone_blue"]
+    black = next(e for e in l1.elements if e.material == "resin_black")
+    assert len(black.polygon.interiors) == 1 and black.area == pytest.approx(600 - 100)
+    assert inst.layers[0].elements[0].area == pytest.approx(600)
+    assert [e.material for e in inst.layers[3].elements] == ["silicone_blue"]
+    # Reversed order: the base wins everywhere it is.
+    inst2 = layered([b, a]).instance
+    assert {e.material for e in inst2.layers[1].elements} == {"resin_black"}
+
+
+def test_orientation_rotated_model_gives_same_layers():
+    V, F = box_mesh(0, 0, 0, 12, 8, 21)
+    V2 = np.c_[V[:, 2], V[:, 0], V[:, 1]]       # the same block lying along x
+    ref = layered([PartSpec((V, F), "resin_black")]).instance
+    rot = layered([PartSpec((V2, F), "resin_black")], direction=(1, 0, 0)).instance
+    assert len(rot.layers) == len(ref.layers) == 7
+    for a, b in zip(ref.layers, rot.layers):
+        assert a.elements[0].area == pytest.approx(b.elements[0].area)
+    R = layering.rotation_to_z((1, 0, 0))
+    assert np.allclose(R @ [1, 0, 0], [0, 0, 1]) and np.isclose(np.linalg.det(R), 1)
+    assert np.allclose(layering.rotation_to_z((0, 0, -1)) @ [0, 0, -1], [0, 0, 1])
+    with pytest.raises(ParameterError):
+        layered([PartSpec((V, F), "resin_black")], rotation=(1, 0, 0, 0, 1, 0, 0, 0, -1))
+    with pytest.raises(ParameterError):
+        layered([PartSpec((V, F), "resin_black")], direction=(0, 0, 0))
+
+
+def test_brushes_on_mesh_depth_and_chord():
+    V, F = box_mesh(0, 0, 0, 20, 10, 9)
+    part = PartSpec((V, F), "resin_black")
+    side = [10, 11]       # the x = 20 side
+    inst = layered([part], [Brush(0, side, "silicone_red", depth=2.0)]).instance
+    check_partition(inst)
+    for layer in inst.layers:
+        red = [e for e in layer.elements if e.material == "silicone_red"]
+        assert len(red) == 1 and red[0].area == pytest.approx(20.0, rel=1e-6)
+        assert red[0].polygon.bounds[0] == pytest.approx(18.0)
+    # Chord mode on two sides meeting at a corner: the triangle under the chord.
+    inst = layered([part], [Brush(0, [10, 11, 6, 7], "silicone_red", mode="chord")]).instance
+    red = [e for e in inst.layers[0].elements if e.material == "silicone_red"][0]
+    assert red.area == pytest.approx(0.5 * 20 * 10 * 0.5, rel=0.01) or red.area == pytest.approx(50, rel=0.01)
+
+
+def test_brush_on_brep_faces():
+    import cadquery as cq
+    from StackMold.core.occ import shapes
+    solid = cq.Workplane("XY").box(20, 10, 9).translate((10, 5, 4.5)).val().wrapped
+    faces = shapes.face_list(solid)
+    xmax = [i for i, f in enumerate(faces) if np.isclose(shapes.bounds(f)[0][0], 20)]
+    assert len(xmax) == 1
+    inst = layered([PartSpec(solid, "resin_black")], [Brush(0, xmax, "silicone_red", depth=2.0)]).instance
+    check_partition(inst)
+    red = [e for e in inst.layers[1].elements if e.material == "silicone_red"][0]
+    assert red.area == pytest.approx(20.0, rel=1e-4)
+    with pytest.raises(ParameterError):
+        layered([PartSpec(solid, "resin_black")], [Brush(0, [99], "silicone_red")])
+
+
+def test_exact_sections_keep_arcs_and_match_mesh():
+    import cadquery as cq
+    from OCP.BRepAdaptor import BRepAdaptor_Curve
+    from OCP.GeomAbs import GeomAbs_Circle
+    from StackMold.core.occ import section, shapes
+    solid = cq.Workplane("XY").box(40, 30, 12).faces(">Z").workplane().hole(10).val().wrapped
+    L = layered([PartSpec(BrepText(shapes.to_brep_text(solid)), "plaster")], sheet_thickness=3)
+    inst = L.instance
+    e = inst.layers[1].elements[0]
+    kinds = [BRepAdaptor_Curve(x).GetType() for x in section.edges_of(shapes.from_brep_text(e.brep))]
+    assert GeomAbs_Circle in kinds
+    assert inst.layers[1].cavity_brep and len(e.polygon.interiors) == 1
+    assert e.area == pytest.approx(40 * 30 - np.pi * 25, rel=1e-3)
+    # The tessellated solid slices to the same polygons.
+    V, F, _ = shapes.tessellate(solid, 0.01)
+    M = layered([PartSpec((V, F), "plaster")], sheet_thickness=3).instance
+    for a, b in zip(inst.layers, M.layers):
+        assert a.elements[0].polygon.symmetric_difference(b.elements[0].polygon).area < 0.5
+
+
+def test_dissolvable_fill_of_a_trapped_island():
+    # A cup upside down: the inside is an island under the cup's top.
+    import cadquery as cq
+    cup = (cq.Workplane("XY").box(30, 30, 15).translate((0, 0, 7.5))
+           .cut(cq.Workplane("XY").box(20, 20, 10).translate((0, 0, 5)))
+           .union(cq.Workplane("XY").box(30, 30, 1).translate((0, 0, -10)))).val().wrapped
+    # The cup stands on a separate plate below, so the inside is enclosed.
+    inst = layered([PartSpec(cup, "plaster")], sheet_thickness=3).instance
+    wax = [e for e in inst.elements() if e.material == "beeswax"]
+    assert wax and inst.is_dissolvable("beeswax")
+    for e in wax:
+        assert e.area == pytest.approx(400, rel=1e-6)
+        assert inst.object_region(e.layer).intersection(e.polygon).area < 1e-6
+    check_partition(inst)
+
+
+def test_components_and_library():
+    V, F = box_mesh(0, 0, 0, 40, 40, 30)
+    comps = [ComponentSpec("led1", "led5", (20, 20, 30), (0, 0, 1)),
+             ComponentSpec("sw", "box", (0, 20, 15), (-1, 0, 0), dims={"w": 4, "d": 4, "h": 3})]
+    L = layered([PartSpec((V, F), "resin_black")], components=comps)
+    c = {x.id: x for x in L.instance.components}
+    assert c["led1"].layers == (7, 9)        # 8.6 mm down from the top at 30
+    assert c["sw"].layers == (4, 5)          # 4 mm box on its side around z = 15
+    assert L.components[0].dims["d"] == 5.0
+    with pytest.raises(ParameterError):
+        layered([PartSpec((V, F), "resin_black")], components=[ComponentSpec("x", "box", (0, 0, 0), (0, 0, 1))])
+
+
+def test_part_outside_the_others_is_reported():
+    L = layered([PartSpec(box_mesh(), "resin_black"), PartSpec(box_mesh(30, 0, 0, 40, 10, 10), "silicone_blue")])
+    assert any("does not touch" in w for w in L.warnings)
+
+
+def test_bad_inputs_have_clear_errors(tmp_path):
+    (tmp_path / "empty.step").write_text("")
+    (tmp_path / "junk.step").write_text("not a step file")
+    (tmp_path / "m.dwg").write_text("x")
+    for name in ("empty.step", "junk.step", "m.dwg", "missing.stl"):
+        with pytest.raises(InputError) as err:
+            layered([PartSpec(str(tmp_path / name), "resin_black")])
+        assert name in str(err.value) and err.value.fix
+    with pytest.raises(InputError):
+        layered([PartSpec(box_mesh(), "no_such_material")])
+    with pytest.raises(InputError):
+        layered([PartSpec(BrepText("garbage"), "resin_black")])
+    with pytest.raises(InputError):
+        layered([PartSpec(42, "resin_black")])
+    V, F = box_mesh()
+    with pytest.raises(MeshError) as err:
+        layered([PartSpec((V, F[:-1]), "resin_black")])
+    assert "--repair" in str(err.value)
+    L = layered([PartSpec((V, F[:-1]), "resin_black")], repair=True)
+    assert any("repaired" in w for w in L.warnings) and len(L.instance.layers) == 4
+
+
+@needs_models
+@pytest.mark.parametrize("name,kw", [
+    ("teapot.stl", dict(repair=True)),
+    ("bunny.ply", dict(repair=True, scale=645, direction=(0, 1, 0))),
+    ("suzanne.ply", dict(repair=True, scale=40)),
+    ("featuretype.STEP", {}),
+    ("20mm-xyz-cube.stl", {}),
+    ("multibody.stl", dict(repair=True, scale=100)),
+    ("busted.STL", dict(repair=True)),
+    ("soup.stl", dict(repair=True)),
+    ("teapot.stl", {}),
+    ("bunny.ply", dict(scale=645)),
+])
+def test_public_models(name, kw):
+    try:
+        L = layered([PartSpec(str(MODELS / name), "resin_black")], **kw)
+    except StackMoldError as err:
+        assert name in ("soup.stl", "teapot.stl", "bunny.ply") and not kw.get("repair") or name == "soup.stl"
+        assert err.fix and ("watertight" in str(err) or "soup" in str(err))
+        return
+    inst = L.instance
+    assert 3 <= len(inst.layers) <= 60 and any(l.elements for l in inst.layers)
+    check_partition(inst)
+    if name == "bunny.ply":
+        assert len(inst.layers) == 33
+    if name == "featuretype.STEP":
+        assert all(e.brep for e in inst.elements())
