@@ -51,6 +51,8 @@ def _add_model_options(p):
     p.add_argument("--time-limit", type=float, metavar="S", help="planner time limit in seconds (default 10)")
     p.add_argument("--materials", metavar="FILE", help="extra materials (JSON or TOML)")
     p.add_argument("--force", action="store_true", help="accept more than 2000 sheets")
+    p.add_argument("--dissolvable", metavar="MATERIAL",
+                   help="material for trapped regions that cannot be cut from a sheet (default beeswax)")
 
 
 def _add_build_options(p):
@@ -68,7 +70,7 @@ _OPTION_MAP = {  # CLI flag -> Options field
     "thickness": "sheet_thickness", "direction": "direction", "offset": "layer_offset", "margin": "margin",
     "scale": "scale", "time_limit": "time_limit", "materials": "materials_file", "kerf": "kerf", "bed": "bed",
     "spacing": "part_spacing", "grid": "grid_spacing", "grid_mode": "grid_mode", "vent": "vent_diameter",
-    "preset": "laser_preset",
+    "preset": "laser_preset", "dissolvable": "dissolvable",
 }
 
 
@@ -80,8 +82,9 @@ def _options(args, base=None):
         v = getattr(args, flag, None)
         if v is not None:
             kw[field] = v
-    if getattr(args, "repair", False):
-        kw["repair"] = True
+    for flag in ("repair", "force"):
+        if getattr(args, flag, False):
+            kw[flag] = True
     return opts.with_(**kw).checked()
 
 

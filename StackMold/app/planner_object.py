@@ -418,11 +418,7 @@ def compute(inputs, cache=None, progress=None):
             verified = None
         lap("verify")
         mold = pipeline.make_parts(plan, layered, opts, progress)
-        notes = []
-        if inputs.high_fidelity:
-            note = _add_inserts(mold, layered, inputs, opts)
-            if note:
-                notes.append(note)
+        notes = _add_inserts(mold, layered, inputs, opts) if inputs.high_fidelity else []
         lap("parts")
     except Cancelled:
         raise StackMoldError("planning was cancelled", "recompute the mold to plan again")
@@ -442,8 +438,9 @@ def compute(inputs, cache=None, progress=None):
 
 
 def _add_inserts(mold, layered, inputs, opts):
-    """Printed inserts for the high-fidelity faces, when fabrication offers
-    them; -> a note for the status line when it does not."""
+    """Printed inserts for the high-fidelity faces; -> notes for the status
+    line. An insert that cannot be made is reported, and the rest of the
+    mold stands (it is only a nicer surface, not needed to cast)."""
     try:
         from ..core.fabrication import inserts
     except ImportError:
@@ -451,10 +448,15 @@ def _add_inserts(mold, layered, inputs, opts):
     make = getattr(inserts, "inserts_for_faces", None)
     if make is None:
         n = sum(len(f) for _p, f in inputs.high_fidelity)
-        return f"{n} high-fidelity face(s) marked, but this version cannot make printed inserts yet"
+        return [f"{n} high-fidelity face(s) marked, but this version cannot make printed inserts"]
+    notes = []
     for part_index, faces in inputs.high_fidelity:
-        mold.parts.extend(make(mold, layered, part_index, faces, opts))
-    return None
+        name = inputs.specs[part_index].name
+        try:
+            mold.parts.extend(make(mold, layered, part_index, faces, opts))
+        except StackMoldError as exc:
+            notes.append(f"no insert for {name}: {exc}")
+    return notes
 
 
 # ---------------------------------------------------------------- proxy

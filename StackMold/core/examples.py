@@ -7,9 +7,9 @@ brushes and components, and the options it is meant to be sliced with.
   way. 48 mm tall: 16 layers at 3 mm; optimum 3 casts.
 - headset: a rigid resin_black headband with a soft silicone ear pad at each
   end (silicone_blue left, silicone_red right), a speaker28 in each pad.
-  100 mm tall: 34 layers at 3 mm.
+  101 mm tall: 34 layers at 3 mm.
 - turtle: a shell (silicone_green) on a belly plate (silicone_soft_white),
-  a head (silicone_yellow) and four legs (silicone_firm_black). 46 mm tall:
+  a head (silicone_yellow) and four legs (silicone_firm_black). 47 mm tall:
   16 layers at 3 mm.
 - vase: a hollow plaster vase whose bulb is wider than its neck: the inside
   of the bulb under the shoulder is trapped and filled with beeswax.
@@ -67,15 +67,15 @@ def _figurine_shapes():
 @lru_cache(maxsize=None)
 def _headset_shapes():
     cq = _cq()
-    # Headband: a half ring in the XZ plane (radii 54..60, 16 mm deep) with
+    # Headband: a half ring in the XZ plane (radii 55..61, 16 mm deep) with
     # straight legs down to the pads' axis.
-    ring = (cq.Workplane("XZ").circle(60).circle(54).extrude(8, both=True)
+    ring = (cq.Workplane("XZ").circle(61).circle(55).extrude(8, both=True)
             .intersect(cq.Workplane("XY").box(200, 40, 100).translate((0, 0, 50))))
-    legs = [cq.Workplane("XY").box(6, 16, 20).translate((s * 57, 0, -10)) for s in (-1, 1)]
+    legs = [cq.Workplane("XY").box(6, 16, 20).translate((s * 58, 0, -10)) for s in (-1, 1)]
     band = ring.union(legs[0]).union(legs[1])
     # Ear pads: cushions on the inner side of the legs, axis along X.
-    pads = [cq.Workplane("YZ").circle(20).extrude(14).edges().fillet(3)
-            .translate((s * 54 - (14 if s > 0 else 0), 0, -20)) for s in (-1, 1)]
+    pads = [cq.Workplane("YZ").circle(20).extrude(14).edges().chamfer(3)
+            .translate((s * 55 - (14 if s > 0 else 0), 0, -20)) for s in (-1, 1)]
     return _solid(band), _solid(pads[0]), _solid(pads[1])
 
 
@@ -84,7 +84,7 @@ def _turtle_shapes():
     cq = _cq()
     belly = cq.Workplane("XY").ellipse(34, 28).extrude(8).translate((0, 0, 12))
     legs = cq.Workplane("XY").pushPoints([(20, 20), (20, -20), (-20, 20), (-20, -20)]).circle(6).extrude(14)
-    shell = (cq.Workplane("XY").sphere(32).translate((0, 0, 14))
+    shell = (cq.Workplane("XY").sphere(33).translate((0, 0, 14))
              .intersect(cq.Workplane("XY").box(100, 100, 40).translate((0, 0, 39))))
     head = (cq.Workplane("XY").sphere(9).translate((40, 0, 24))
             .union(cq.Workplane("YZ").circle(5).extrude(10).translate((28, 0, 22))))
@@ -115,8 +115,8 @@ def get(name):
                        options=Options(sheet_thickness=3.0))
     if name == "headset":
         band, left, right = _headset_shapes()
-        comps = [ComponentSpec("speaker_left", "speaker28", (-40.0, 0.0, -20.0), (1.0, 0.0, 0.0)),
-                 ComponentSpec("speaker_right", "speaker28", (40.0, 0.0, -20.0), (-1.0, 0.0, 0.0))]
+        comps = [ComponentSpec("speaker_left", "speaker28", (-41.0, 0.0, -20.0), (1.0, 0.0, 0.0)),
+                 ComponentSpec("speaker_right", "speaker28", (41.0, 0.0, -20.0), (-1.0, 0.0, 0.0))]
         return Example(name, "headset: rigid resin headband, soft silicone ear pads in two colours with "
                              "a speaker28 in each; 34 layers at 3 mm",
                        [PartSpec(band, "resin_black", "headband"), PartSpec(left, "silicone_blue", "left pad"),

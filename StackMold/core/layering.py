@@ -12,6 +12,10 @@ Overlapping parts: a later part overrides earlier ones; in every layer the
 region of part i is its section minus the sections of all parts j > i.
 All polygon operations run on a 1e-6 mm grid, so the elements of a layer
 share exact edges and partition the cavity.
+
+n = ceil((height + offset) / t) layers are cut; a first or last layer whose
+mid-plane misses the model (a tip thinner than half a sheet) is dropped,
+with a warning, and the grid moves with it.
 """
 
 import math
@@ -21,12 +25,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Polygon, box
-from shapely.ops import unary_union
 
 from . import components as component_library
 from . import meshio, slicer
 from .errors import InputError, MeshError, ParameterError
-from .materials import DEFAULT, MaterialLibrary
+from .materials import MaterialLibrary
 from .model import Component, Element, Instance, Layer, Layered
 from .progress import NULL, Cancelled
 
@@ -157,7 +160,11 @@ def _mesh_model(mesh, material, name, options):
                             "run with --repair (Options.repair) to merge vertices, fix the winding and "
                             "close small holes, or close the mesh in your modeller")
         mesh, changes = meshio.repair(mesh)
-        after = meshio.check_mesh(mesh)
+        # Repair does not move surfaces: the crossing test of the first
+        # check still stands.
+        after = meshio.check_mesh(mesh, intersections=False)
+        after.intersecting_pairs = report.intersecting_pairs
+        after.intersection_where = report.intersection_where
         notes.append(f"repaired '{name}': " + "; ".join(changes or ["nothing to change"]))
         left = after.problems(lo, hi, name)
         if after.open_edges and not after.nonmanifold_edges and after.open_edges == report.open_edges:
@@ -215,7 +222,6 @@ def mold_rotation(options):
 
 
 def _place(models, R):
-    from_brep = any(m.kind == "brep" for m in models)
     placed = []
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
@@ -385,7 +391,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     n = int(math.ceil((height + offset) / t - 1e-9))
     if n > MAX_LAYERS and not force:
         raise ParameterError(f"{n} layers of {t:g} mm for a model {height:.4g} mm tall (more than {MAX_LAYERS})",
-                             "check the thickness and the model's units (try --scale), or force it")
+                             "check the thickness and the model's units (try --scale), or confirm with --force")
     translation = np.array([0.0, 0.0, offset - lo[2]])
     placed = _move(placed, translation)
     zmids = (np.arange(n) + 0.5) * t
@@ -403,8 +409,30 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
         if progress.report(i + 1, m.name) is False:
             raise Cancelled()
 
-    layers, all_regions, exact = _regions(placed, sections, brushes, mesh_secs, zmids, options)
+    _, all_regions, exact = _regions(placed, sections, brushes, mesh_secs, zmids, options)
     objects = [_union([g for _, g in regs]) for regs in all_regions]
+    # A tip that ends below its layer's mid-plane leaves that layer empty:
+    # such end layers are dropped (the grid moves with them).
+    full = [k for k in range(n) if not objects[k].is_empty]
+    if not full:
+        raise InputError("the sections of the model are empty (it is thinner than half a sheet)",
+                         "check the model's units (try --scale) or use thinner sheets")
+    k0, k1 = full[0], full[-1]
+    if k0 > 0 or k1 < n - 1:
+        if k0 > 0:
+            warnings.append(f"the lowest {k0 * t - offset:.3g} mm of the model end below the first "
+                            f"mid-plane and are not in any layer; a layer offset moves the grid")
+        if k1 < n - 1:
+            top = height + offset - (k1 + 1) * t
+            warnings.append(f"the top {top:.3g} mm of the model end above the last mid-plane and are not in "
+                            f"any layer; a layer offset moves the grid")
+        all_regions, exact, objects = all_regions[k0:k1 + 1], exact[k0:k1 + 1], objects[k0:k1 + 1]
+        sections = [s[k0:k1 + 1] for s in sections]
+        shift = np.array([0.0, 0.0, -k0 * t])
+        if k0:
+            placed = _move(placed, shift)
+            translation = translation + shift
+        n = k1 - k0 + 1
     fills = _dissolvable(objects, options)
     warnings += _part_warnings(placed, sections, objects, n, t, options)
 
@@ -468,6 +496,7 @@ def _regions(placed, sections, brushes, mesh_secs, zmids, options):
     """Per layer: [(material, MultiPolygon)] with later parts and brushes
     overriding; and per layer the exact faces per material for BREP."""
     n = len(zmids)
+    want_faces = any(m.kind == "brep" for m in placed)
     regions = []
     exact = []
     for k in range(n):
@@ -499,7 +528,7 @@ def _regions(placed, sections, brushes, mesh_secs, zmids, options):
                 if not g.is_empty:
                     by_mat.setdefault(mat, []).append(g)
         regions.append([(mat, _union(gs)) for mat, gs in sorted(by_mat.items())])
-        exact.append(_exact_faces(placed, sections, polys, k, options))
+        exact.append(_exact_faces(placed, sections, polys, k, options) if want_faces else {})
     return n, regions, exact
 
 
@@ -565,21 +594,21 @@ def _dissolvable(objects, options):
     """D_k = island(S_k) ∩ ⋃_{j>k} O_j, grown to the whole island piece where
     the rest of the piece would be thinner than min_feature."""
     n = len(objects)
-    above = [MultiPolygon()] * n
+    fills = [MultiPolygon()] * n
+    holed = [k for k in range(n) if any(len(p.interiors) for p in objects[k].geoms)]
+    if not holed:
+        return fills
+    # Union of the object above each holed layer, accumulated from the top.
+    above = {}
     acc = MultiPolygon()
-    for k in range(n - 1, -1, -1):
+    for k in range(n - 1, holed[0] - 1, -1):
         above[k] = acc
         acc = _union([acc, objects[k]])
-    fills = []
-    for k in range(n):
+    for k in holed:
         o = objects[k]
-        if o.is_empty or above[k].is_empty:
-            fills.append(MultiPolygon())
+        if above[k].is_empty:
             continue
         holes = [Polygon(r) for p in o.geoms for r in p.interiors]
-        if not holes:
-            fills.append(MultiPolygon())
-            continue
         islands = _diff(_union(holes), o)
         d = []
         for piece in islands.geoms:
@@ -589,15 +618,21 @@ def _dissolvable(objects, options):
             rest = _diff(MultiPolygon([piece]), trapped)
             thin = [r for r in rest.geoms if _thin(r, options.min_feature)]
             d.append(_union([trapped] + thin))
-        fills.append(_union(d))
+        fills[k] = _union(d)
     return fills
 
 
 def _part_warnings(placed, sections, objects, n, t, options):
     out = []
     for i, m in enumerate(placed):
-        split = [k for k in range(n) if len(sections[i][k][0].geoms) > 1]
-        if split and len(placed) > 0:
+        # A part made of several solids (bodies) is expected in that many pieces.
+        if m.kind == "brep":
+            from .occ import shapes
+            pieces = len(shapes.solid_list(m.shape))
+        else:
+            pieces = int(m.mesh.bodies().max()) + 1 if len(m.mesh.triangles) else 1
+        split = [k for k in range(n) if len(sections[i][k][0].geoms) > max(pieces, 1)]
+        if split:
             out.append(f"part '{m.name}' is cut into several pieces in layers {_ranges(split)}; "
                        f"check they are meant to be separate there, or use thinner sheets "
                        f"(e.g. {t / 2:g} mm)")

@@ -44,7 +44,7 @@ class Material:
                 shore=str(d.get("shore", "")),
                 description=str(d.get("description", "")),
             )
-        except (TypeError, ValueError) as exc:
+        except (TypeError, ValueError, OverflowError) as exc:
             raise InputError(f"material '{name}' has a bad field ({exc})",
                              "numbers must be numbers, colour '#rrggbb'") from None
 

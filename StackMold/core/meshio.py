@@ -12,18 +12,19 @@ import os
 import re
 import struct
 import zipfile
+import zlib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import InputError, MeshError
+from .errors import InputError
 
 MESH_SUFFIXES = (".stl", ".obj", ".ply", ".3mf")
 
-# Holes whose boundary loop spans at most this fraction of the model's size
-# are closed by repair; larger openings are not guesses a repair should make.
-HOLE_MAX_FRACTION = 0.75
+# Holes whose patch adds at most this fraction of the mesh's surface area are
+# closed by repair; larger openings are not guesses a repair should make.
+HOLE_MAX_FRACTION = 0.25
 # More open edges than this fraction: loose triangles, nothing to repair.
 SOUP_OPEN_FRACTION = 0.25
 # Bound on the triangle pairs the self-intersection test looks at.
@@ -53,10 +54,13 @@ class Mesh:
         """(unique undirected edges Ex2, edge index per triangle side Mx3).
         Side j of triangle i joins its vertices j and j+1."""
         if self._edges is None:
-            sides = np.stack([self.triangles, np.roll(self.triangles, -1, axis=1)], axis=2).reshape(-1, 2)
-            key = np.sort(sides, axis=1)
-            uniq, inv = np.unique(key, axis=0, return_inverse=True)
-            self._edges = (uniq, inv.reshape(-1, 3))
+            a = self.triangles.ravel()
+            b = np.roll(self.triangles, -1, axis=1).ravel()
+            nv = np.int64(max(len(self.vertices), 1))
+            # One integer per undirected edge: much faster than unique rows.
+            key = np.minimum(a, b) * nv + np.maximum(a, b)
+            uniq, inv = np.unique(key, return_inverse=True)
+            self._edges = (np.stack([uniq // nv, uniq % nv], axis=1), inv.reshape(-1, 3))
         return self._edges
 
     def bodies(self):
@@ -97,8 +101,8 @@ def read_mesh(path, scale=1.0):
         V, F = readers[ext](data, path)
     except InputError:
         raise
-    except (ValueError, IndexError, KeyError, struct.error, UnicodeDecodeError, ET.ParseError,
-            zipfile.BadZipFile) as exc:
+    except (ValueError, IndexError, KeyError, TypeError, OverflowError, struct.error, UnicodeDecodeError,
+            ET.ParseError, zipfile.BadZipFile, zlib.error, EOFError) as exc:
         raise InputError(f"{path} is not a readable {ext[1:].upper()} file ({exc})",
                          "the file may be truncated or damaged: export it again") from None
     V = np.asarray(V, dtype=np.float64).reshape(-1, 3) * float(scale)
@@ -480,8 +484,7 @@ def check_mesh(mesh, intersections=True):
         pts = V[edges[nm].ravel()]
         rep.nonmanifold_where = (pts.min(0), pts.max(0))
     # A consistently wound surface uses each directed edge once.
-    sides = np.stack([F, np.roll(F, -1, axis=1)], axis=2).reshape(-1, 2)
-    _, dcount = np.unique(sides, axis=0, return_counts=True)
+    _, dcount = np.unique(F.ravel() * np.int64(len(V)) + np.roll(F, -1, axis=1).ravel(), return_counts=True)
     rep.misoriented_edges = int((dcount > 1).sum())
     if rep.closed_manifold:
         rep.inverted = signed_volume(mesh) < 0
@@ -636,7 +639,7 @@ def _tri_tri_cross(A, B):
 def repair(mesh, hole_max_fraction=HOLE_MAX_FRACTION):
     """Merge near-duplicate vertices, drop degenerate and duplicate
     triangles, make the winding consistent and outward, close holes up to
-    `hole_max_fraction` of the model's size. Returns (mesh, [changes])."""
+    `hole_max_fraction` of the surface area. Returns (mesh, [changes])."""
     changes = []
     V, F = mesh.vertices, mesh.triangles
     size = float(np.ptp(V, axis=0).max()) if len(V) else 1.0
@@ -661,14 +664,15 @@ def repair(mesh, hole_max_fraction=HOLE_MAX_FRACTION):
     if n_open > SOUP_OPEN_FRACTION * ne:
         changes.append(f"closed no holes: {n_open} of {ne} edges are open, the file holds loose "
                        f"triangles rather than a surface")
-        closed = 0
+        closed = left = 0
     else:
-        m, closed, edges_closed, left = _close_holes(m, hole_max_fraction * size)
+        m, closed, edges_closed, left = _close_holes(m, hole_max_fraction)
     if closed:
         m._edges = None
         changes.append(f"closed {closed} hole(s) ({edges_closed} open edges) with fan patches")
-    if closed and left:
-        changes.append(f"left {left} hole(s) larger than {hole_max_fraction:.0%} of the model open")
+    if left:
+        changes.append(f"left {left} hole(s) open: each would add more than {hole_max_fraction:.0%} "
+                       f"of the surface")
     # Outward: each closed body must enclose positive volume.
     flips = _orient_outward(m)
     if flips:
@@ -791,18 +795,22 @@ def boundary_loops(mesh):
     return loops
 
 
-def _close_holes(mesh, max_size):
+def _close_holes(mesh, max_fraction):
     loops = boundary_loops(mesh)
     V = mesh.vertices
+    T = V[mesh.triangles]
+    surface = 0.5 * np.linalg.norm(np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]), axis=1).sum()
     newV, newF = [], []
     closed = edges = left = 0
     n = len(V)
     for loop in loops:
         pts = V[loop]
-        if np.ptp(pts, axis=0).max() > max_size:
+        c = pts.mean(axis=0)
+        nxt = np.roll(pts, -1, axis=0)
+        patch = 0.5 * np.linalg.norm(np.cross(pts - c, nxt - c), axis=1).sum()
+        if patch > max_fraction * surface:
             left += 1
             continue
-        c = pts.mean(axis=0)
         idx = np.array(loop)
         # The patch uses each boundary edge a->b as b->a, so the winding agrees.
         tris = np.stack([np.roll(idx, -1), idx, np.full(len(idx), n)], axis=1)

@@ -34,6 +34,9 @@ class Options:
     chordal_tolerance: float = 0.05    # mm, polygons from exact sections for planning
     min_feature: float = 0.5           # mm, slivers thinner than this cannot be cut
     time_limit: float = 10.0           # s, planner
+    seed: int = 0                      # planner tie-breaks; same seed, same plan
+    dissolvable: str = "beeswax"       # material cast into trapped island regions
+    force: bool = False                # accept more than layering.MAX_LAYERS sheets
     # fabrication
     kerf: float = 0.1                  # mm, laser kerf width (0 = off)
     clearance: float = 0.5             # mm, alignment box inner clearance
@@ -116,13 +119,15 @@ def load_parts(specs, options=Options(), progress=NULL):
 def make_instance(models, brushes=(), components=(), options=Options(), progress=NULL):
     from . import layering
     """-> model.Layered (its .instance is what the planner plans)."""
-    return layering.make_instance(models, list(brushes), list(components), options.checked(), progress)
+    options = options.checked()
+    return layering.make_instance(models, list(brushes), list(components), options, progress,
+                                  dissolvable=options.dissolvable, force=options.force)
 
 
 def plan(instance, options=Options(), progress=NULL):
     """-> model.Plan with summary (casts, cures, lower bound, optimal...)."""
     from . import planner
-    return planner.plan(instance, time_limit=options.time_limit, progress=progress)
+    return planner.plan(instance, time_limit=options.time_limit, progress=progress, seed=options.seed)
 
 
 def verify(plan_):

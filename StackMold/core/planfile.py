@@ -125,7 +125,11 @@ def _polygon(text, where):
 
 def _number(d, key, where, positive=False, default=None):
     v = d.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+    try:
+        finite = isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    except OverflowError:   # an integer literal beyond float range
+        finite = False
+    if not finite:
         _fail(where, f"'{key}' must be a finite number")
     if positive and v <= 0:
         _fail(where, f"'{key}' must be positive")
@@ -239,10 +243,15 @@ def plan_from_json(d, library=DEFAULT):
     return Plan(inst, [dict(s) for s in steps], dict(summary))
 
 
+def _no_constant(name):
+    # NaN/Infinity are not JSON numbers; refusing them keeps every file we read writable again
+    raise ValueError(f"{name} is not a JSON number")
+
+
 def loads(text, library=DEFAULT):
     """A Plan if the document has steps, else an Instance."""
     try:
-        d = json.loads(text)
+        d = json.loads(text, parse_constant=_no_constant)
     except (ValueError, RecursionError) as exc:
         raise PlanFileError(f"not valid JSON ({exc})", "the file may be truncated; write it again") from None
     if isinstance(d, dict) and "steps" in d:

@@ -16,14 +16,19 @@ can stay).
 
 Search: anytime depth-first branch and bound from the layer-by-layer
 baseline (always valid), branches ordered largest castable set first, cured
-sets memoised, bound = casts so far + a per-material chain bound on the
-elements left. On small instances every castable set is a branch, so a
-finished search proves the cast count minimal; on large ones the branches
-are the largest castable set per material and height, and layer windows
-give a quick fallback.
+sets memoised, branches that strand an element (the stack can no longer come
+down to any compartment it could be poured in) left out, bound = casts so far
++ a per-material bound on the elements left (stacking chains m / m' / m,
+different top layers). Up to COMPLETE_UP_TO elements every castable set is a
+branch, so a finished search proves the cast count minimal; beyond, the
+branches are the largest castable sets per material and height. When the
+search does not finish, stretches of the best sequence are re-planned
+exactly (any shorter way between the same two cured sets keeps the rest
+valid); when it finds nothing at all, the method's group mode (a few layers
+at a time) is the fallback.
 
-Then casts whose compartments never touch, at the same stack height, are
-grouped under one cure.
+Then casts at the same stack height whose compartments never touch are
+grouped under one cure, and the sheet and prop moves are written out.
 """
 
 import time
@@ -35,11 +40,10 @@ from .relations import Relations, bits
 # Down-closed candidate sets per material and state beyond which a state's
 # branches are the heuristic ones (the search then proves nothing by itself).
 COMPLETE_CAP = 400
-# Instances up to this many elements get most of the time for the search
-# over the whole instance (it usually finishes there).
-SMALL = 60
-# ... and up to this many, every castable set is a branch of that search.
+# Up to this many elements every castable set is a branch of the search
+# over the whole instance, and it gets most of the time (it often finishes).
 COMPLETE_UP_TO = 150
+RISKY_LAST = True
 
 
 class _Timeout(Exception):
@@ -79,6 +83,9 @@ class Search:
         self._tick = 0
         self.cancelled = False            # the user asked to stop
         self.soft = None                  # stop here already once the incumbent was beaten
+        # how many props deep a hanging prop may be held up (unlimited
+        # where the search has to be complete)
+        self.support_depth = None if complete else 4
         self.improved = False
 
     # ------------------------------------------------------------ bound
@@ -168,18 +175,25 @@ class Search:
             return None, fail - 1
         props = nb
         memo = {}
+        umemo = {}
+        limit = self.support_depth
 
         def usable(g):
             # a prop that can go in now and come out after this cast
-            return not rel.above(g, SX) and blk(g, hmin2) >= hmin2
+            r = umemo.get(g)
+            if r is None:
+                r = umemo[g] = not rel.above(g, SX) and blk(g, hmin2) >= hmin2
+            return r
 
-        def supportable(g):
+        def supportable(g, depth=0):
             r = memo.get(g)
             if r is None:
                 if rel.sheet_support[g] or rel.down[g] & (S | props):
                     r = True
+                elif limit is not None and depth >= limit:
+                    return False        # not remembered: a shorter way may reach it
                 else:
-                    r = any(usable(h) and supportable(h) for h in bits(rel.down[g] & ~SX))
+                    r = any(usable(h) and supportable(h, depth + 1) for h in bits(rel.down[g] & ~SX))
                 memo[g] = r
             return r
 
@@ -231,7 +245,6 @@ class Search:
         rel = self.rel
         E = rel.mat_mask[m] & allowed & ~S
         ready = 0
-        ok = S | ready
         for e in bits(E):
             if not (rel.down[e] & ~(S | ready)):
                 ready |= 1 << e
@@ -266,7 +279,15 @@ class Search:
             mats = None if p.hmin > hminS else (p.material,)
             if not self.stranded(S | p.X, p.hmin, goal, mats):
                 out.append(p)
-        out.sort(key=lambda p: (-_popcount(p.X), p.material != last_material, p.X))
+        # casts that lift the lowest reachable stack above the lowest empty
+        # layer go last: they are what leads into dead ends
+        def risky(p):
+            if not RISKY_LAST:
+                return False
+            rest = goal & ~(S | p.X)
+            return bool(rest) and p.hmin > rel.layer[(rest & -rest).bit_length() - 1] + 1
+
+        out.sort(key=lambda p: (risky(p), -_popcount(p.X), p.material != last_material, p.X))
         return out
 
     def _heuristic(self, S, hminS, m, ready, per_group=3):
@@ -410,13 +431,17 @@ class Search:
 def baseline(rel):
     """Layer by layer: H = k+1, one cast per material of layer k, the other
     materials' elements that touch it propped. Always valid."""
+    return layer_by_layer(rel, 0, 0, rel.n_layers)
+
+
+def layer_by_layer(rel, S, lo, hi):
+    """The baseline's casts for layers lo..hi-1, everything of S cured."""
     s = Search(rel, float("inf"), complete=False)
-    S = 0
-    hmin = 0
+    hmin = rel.hmin(S)
     out = []
-    for k in range(rel.n_layers):
+    for k in range(lo, hi):
         for m in rel.materials:
-            X = rel.layer_mask[k] & rel.mat_mask[m]
+            X = rel.layer_mask[k] & rel.mat_mask[m] & ~S
             if not X:
                 continue
             ph, _ = s.phase(S, X, hmin, m)
@@ -453,7 +478,7 @@ def windows(rel, deadline, size, progress=_progress.NULL):
         left = max(1, -(-(rel.n_layers - k) // size))
         share = now + max(0.0, deadline - now) / left
         s = Search(rel, share, progress, complete=True)
-        inc = _baseline_from(rel, S, k, hi)
+        inc = layer_by_layer(rel, S, k, hi)
         s.run(S0=S, goal=goal, allowed=goal, incumbent=inc)
         states += s.states
         out.extend(s.best)
@@ -461,25 +486,6 @@ def windows(rel, deadline, size, progress=_progress.NULL):
             S |= ph.X
         k = hi
     return out, states
-
-
-def _baseline_from(rel, S, lo, hi):
-    s = Search(rel, float("inf"), complete=False)
-    hmin = rel.hmin(S)
-    out = []
-    for k in range(lo, hi):
-        for m in rel.materials:
-            X = rel.layer_mask[k] & rel.mat_mask[m] & ~S
-            if not X:
-                continue
-            ph, _ = s.phase(S, X, hmin, m)
-            if ph is None:
-                others = rel.layer_mask[k] & ~S & ~X
-                ph = Phase(m, X, k + 1, others, max(hmin, max(rel.hb[x] for x in bits(X))))
-            out.append(ph)
-            S |= X
-            hmin = ph.hmin
-    return out
 
 
 def improve(rel, phases, deadline, progress=_progress.NULL, seed=0, segment=8, sub_time=0.25):
@@ -750,9 +756,10 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0):
     if rel.n and len(base) > lb0:
         # the whole instance first: proves the optimum on small and medium
         # instances, gives a good plan quickly on large ones
-        small = rel.n <= SMALL
-        s = Search(rel, t0 + (0.7 if small else 0.8) * T, progress, complete=rel.n <= COMPLETE_UP_TO)
-        if not small:
+        complete = rel.n <= COMPLETE_UP_TO
+        s = Search(rel, t0 + (0.7 if complete else 0.8) * T, progress, complete=complete)
+        if not complete:
+            # large: a first plan, then the time goes to re-planning stretches
             s.soft = t0 + 0.35 * T
         finished = s.run(incumbent=base)
         states += s.states
@@ -760,20 +767,40 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0):
         if found:
             best = s.best
         optimal = finished and s.exhaustive
-        if (not (finished and s.exhaustive) and not s.cancelled and len(best) > lb0
+        if not found and not finished and not s.cancelled and time.perf_counter() < deadline:
+            # the method's group mode: a few layers at a time
+            size = window_size(rel)
+            now = time.perf_counter()
+            w, st = windows(rel, now + 0.5 * (deadline - now), size, progress)
+            states += st
+            fallback = True
+            if len(w) < len(best):
+                best = w
+                note = (f"the search over the whole instance found no plan better than layer by "
+                        f"layer in time; planned {size} layers at a time")
+            else:
+                note = "layer-by-layer plan: the search found nothing better in time"
+        elif not finished and not found:
+            fallback = True
+            note = "layer-by-layer plan: the search found nothing better in time"
+        if (not optimal and not s.cancelled and len(best) > lb0
                 and time.perf_counter() < deadline):
             # then re-plan stretches of the best sequence until the time is up
             better, st = improve(rel, best, deadline, progress, seed=seed)
             states += st
             if len(better) < len(best):
                 best = better
-            if not found:
-                fallback = True
-                note = ("the search over the whole instance found no plan better than layer by layer "
-                        "in time; stretches of layers were re-planned one at a time")
-        elif not finished and not found:
-            fallback = True
-            note = "layer-by-layer plan: the search found nothing better in time"
+                if fallback:
+                    note += "; then stretches of casts were re-planned one at a time"
+            if time.perf_counter() < deadline and len(best) > lb0 and rel.n <= COMPLETE_UP_TO:
+                # time left: the whole instance again, now with a tighter bound
+                s2 = Search(rel, deadline, progress, complete=True)
+                finished = s2.run(incumbent=best)
+                states += s2.states
+                if s2.best_casts < len(best):
+                    best = s2.best
+                    fallback, note = False, ""
+                optimal = finished and s2.exhaustive
     try:
         groups = group_cures(rel, best, end)
         steps = build_steps(rel, groups)

@@ -8,13 +8,14 @@ planner's state checks to a few integer operations.
 
 Relations (mold-model.md):
 - touching: same layer, shared boundary longer than eps_len (boundaries
-  closer than eps_len count as shared);
+  within eps_len/2 count as shared, less the 2 x eps_len/2 a corner gains);
 - stacked: layers k and k+1, overlap area > eps_area;
 - outside(e, j): area(P_e - C_j) > eps_area, i.e. e overlaps sheet j's solid.
   From it: `sheet_support` (e rests on sheet k-1, or k = 0), `hb` (the lowest
   stack height that can never be lifted below once e is solid: 1 + the highest
-  sheet under e that e overlaps) and `blocker` (the first sheet above e that
-  covers part of it: a prop in e can only be handled while H <= blocker);
+  sheet under e that e overlaps) and `blocker(e)` (the first sheet above e
+  that covers part of it: a prop in e can only be handled while H <= blocker;
+  found lazily, only as far up as asked);
 - above(e): elements of higher layers overlapping P_e (material left standing
   on a prop, or on an empty compartment).
 """

@@ -301,11 +301,8 @@ def test_brushes_and_high_fidelity_faces_are_inputs(doc, fc):
         fc.make.brush(planner, left, "Edge1", "silicone_red")
     fc.make.mark_high_fidelity(planner, left, ["Face6"])
     assert fc.po.gather_inputs(planner).high_fidelity == [(0, [5])]
-    doc.recompute()
-    assert "verified" in planner.Status
-    if not any(o.Kind == "insert" for o in mold_parts(planner, fc)):
-        # Never silently ignored: the status says the faces are not served.
-        assert "high-fidelity face(s) marked" in planner.Status
+    fc.make.mark_high_fidelity(planner, left, ["Face6"], on=False)
+    assert fc.po.gather_inputs(planner).high_fidelity == []
     # Deleting a brushed part drops its brushes and keeps the others matched.
     right = doc.getObject("Right")
     fc.make.brush(planner, right, ["Face3"], "silicone_yellow", depth=1)
@@ -314,6 +311,36 @@ def test_brushes_and_high_fidelity_faces_are_inputs(doc, fc):
         [(0, [2], "silicone_yellow")]
     fc.make.clear_brushes(planner)
     assert fc.po.gather_inputs(planner).brushes == []
+
+
+def test_high_fidelity_faces_get_a_printed_insert(doc, fc):
+    ball = doc.addObject("Part::Sphere", "Ball")
+    ball.Radius = 9
+    doc.recompute()
+    planner = fc.StackMold.make_mold(doc, [(ball, "silicone_blue")], SheetThickness=3)
+    fc.make.mark_high_fidelity(planner, ball, ["Face1"])
+    doc.recompute()
+    check_mold(planner, fc)
+    inserts = [o for o in mold_parts(planner, fc) if o.Kind == "insert"]
+    assert len(inserts) == 1, planner.Status
+    assert inserts[0] in fc.children.groups_of(planner)["Inserts"].Group
+    # The insert fills the stair steps: it lies inside the cavity, outside the ball.
+    ins = inserts[0].Shape
+    assert ins.common(ball.Shape).Volume < 1e-3 * ins.Volume
+    assert ins.BoundBox.ZMin >= ball.Shape.BoundBox.ZMin - 1e-6
+    fc.make.mark_high_fidelity(planner, ball, ["Face1"], on=False)
+    doc.recompute()
+    assert not [o for o in mold_parts(planner, fc) if o.Kind == "insert"]
+    assert leftovers(doc) == []
+    # A face that cannot carry an insert is reported; the mold still stands.
+    import Mesh
+    base = doc.addObject("Mesh::Feature", "Base")
+    base.Mesh = Mesh.Mesh(fc.Part.makeBox(10, 10, 10, fc.FreeCAD.Vector(-5, -5, -19)).tessellate(0.01))
+    fc.make.assign_material(planner, base, "resin_black")
+    fc.make.mark_high_fidelity(planner, base, ["Face1"])     # a mesh: no exact faces to copy
+    doc.recompute()
+    check_mold(planner, fc)
+    assert "no insert for Base" in planner.Status and "mesh" in planner.Status
 
 
 def test_step_replay_matches_plan(doc, fc):

@@ -59,7 +59,7 @@ def run(name, t, with_step):
     print(f"{name:10s} t={t:4.1f} mm  layers {n:3d}  sheet pieces {pieces:3d}  parts {len(mold.parts):4d}  "
           f"casts {plan.count('cast')}  stock sheets {len(stocks)}")
     print(f"   slice {t_slice:6.2f} s  plan {t_plan:6.2f} s  | parts {t_parts:6.2f} s  "
-          f"({n / t_parts:6.1f} sheets/s)  nest {t_nest:5.2f} s  laser files {t_laser:5.2f} s "
+          f"({n / t_parts:6.1f} sheets/s, {pieces / t_parts:6.1f} pieces/s)  nest {t_nest:5.2f} s  laser files {t_laser:5.2f} s "
           f"({size / 1e6:.1f} MB)  step {t_step:5.2f} s  manual {t_manual:5.2f} s ({len(html) / 1e3:.0f} kB)")
     return n / t_parts
 

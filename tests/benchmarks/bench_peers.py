@@ -63,6 +63,7 @@ MESH_MODELS = [
 ]
 BREP_MODEL = "featuretype.STEP"
 TORUS_TRIANGLES = 500_000
+TARGET_MESH, TARGET_BREP, TARGET_E2E = 5.0, 3.0, 3.0   # speed-ups StackMold aims at
 
 PEER_VENVS = {
     # venv folder: (packages to install, import that proves it works)
@@ -249,7 +250,14 @@ def stackmold_mesh(mesh, repeat):
         secs = slicer.slice_mesh(m, PLANES)
         times.append(time.perf_counter() - t)
     area = float(sum(p.area for p in secs.polygons))
-    return {"times": times, "area": area, "fallback": len(secs.fallback_planes)}
+    tables = []
+    for _ in range(repeat):
+        m = meshio.Mesh(mesh.vertices, mesh.triangles, mesh.name)
+        t = time.perf_counter()
+        m.edges()
+        m.bodies()
+        tables.append(time.perf_counter() - t)
+    return {"times": times, "area": area, "fallback": len(secs.fallback_planes), "tables": tables}
 
 
 def brep_placement(path):
@@ -287,7 +295,9 @@ def stackmold_brep(shape, repeat, tolerance):
 def fmt_s(x):
     if x != x:
         return "-"
-    return f"{x * 1000:.0f} ms" if x < 10 else f"{x:.1f} s"
+    if x < 1:
+        return f"{x * 1000:.0f} ms" if x >= 0.01 else f"{x * 1000:.1f} ms"
+    return f"{x:.2f} s" if x < 10 else f"{x:.1f} s"
 
 
 def ratio(peer, ours):
@@ -305,6 +315,7 @@ def area_gap(areas):
 
 
 def mesh_table(meshes, ours, fc, tm, fc_why, tm_why):
+    met, total = 0, 0
     rows = ["| model | triangles | StackMold | FreeCAD crossSections + faces | trimesh section_multiplane + shapely "
             "| speed-up vs FreeCAD | speed-up vs trimesh | area gap |",
             "|---|---:|---:|---:|---:|---:|---:|---:|"]
@@ -327,16 +338,26 @@ def mesh_table(meshes, ours, fc, tm, fc_why, tm_why):
         if len(areas) == 3 and any(abs(a - areas[0]) > 1e-3 * areas[0] for a in areas[1:] if a == a):
             notes.append(f"{name}: total section area StackMold {areas[0]:.1f}, FreeCAD {areas[1]:.1f}, "
                          f"trimesh {areas[2]:.1f} mm²")
+        speedups = [c / t_o for c in cells if c == c and t_o > 0]
+        if speedups:
+            total += 1
+            met += min(speedups) >= TARGET_MESH
         rows.append(f"| {name} | {len(mesh.triangles):,} | {fmt_s(t_o)} | {fmt_s(cells[0])} | {fmt_s(cells[1])} "
                     f"| {ratio(cells[0], t_o)} | {ratio(cells[1], t_o)} | {area_gap(areas)} |")
         if note:
             notes.append(f"{name}: {note}")
+        share = best(o["tables"]) / t_o if t_o > 0 else 0
+        if share > 0.25:
+            notes.append(f"{name}: {share:.0%} of StackMold's time is building the mesh's edge and body "
+                         f"tables (meshio.Mesh.edges / bodies, {fmt_s(best(o['tables']))})")
         if o["fallback"]:
             notes.append(f"{name}: StackMold rebuilt {o['fallback']} plane(s) with polygonize (open or "
                          "non-manifold there)")
     for who, why in (("FreeCAD", fc_why), ("trimesh", tm_why)):
         if why:
             notes.append(f"{who}: peer unavailable: {why}")
+    if total:
+        notes.insert(0, f"target >= {TARGET_MESH:g}x faster than every peer: met on {met} of {total} models")
     return rows, notes
 
 
@@ -351,7 +372,8 @@ def main(argv=None):
     repeat = 2 if args.quick else max(1, args.repeat)
     t_start = time.perf_counter()
 
-    out = [f"# StackMold vs peers\n", f"Machine: {machine()}.", "",
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    out = [f"# StackMold vs peers\n", f"Machine: {machine()}; load average {load:.1f} when the run began.", "",
            f"Models standing on their base, {HEIGHT:g} mm tall, {LAYERS} sheets of {THICKNESS:g} mm "
            f"(planes at the sheet mid-heights); best of {repeat} runs, file reading not timed.", ""]
 
@@ -384,7 +406,12 @@ def main(argv=None):
         versions.append(f"FreeCAD {fc['version']} (OCCT {fc['occt']})")
     if tm:
         versions.append(f"trimesh {tm['version']}")
-    out += ["## a. Mesh sections to polygons", ""] + rows + [""]
+    out += ["## a. Mesh sections to polygons", "",
+            "StackMold: slicer.slice_mesh on a fresh mesh (its edge and body tables built in the time, as in "
+            "the pipeline); FreeCAD: Mesh.crossSections, polylines to Part faces (bullseye nesting); trimesh: "
+            "section_multiplane on a fresh Trimesh, Path2D.polygons_full. Area gap: largest difference of a "
+            "peer's total section area from StackMold's (tools differ where a plane meets a flat face or the "
+            "surface crosses itself).", ""] + rows + [""]
     out += [f"- {n}" for n in notes]
     if versions:
         out += [f"- peers: {', '.join(versions)}"]
@@ -411,6 +438,10 @@ def main(argv=None):
             rows.append(f"| {BREP_MODEL} | {fmt_s(t_o)} | - | - | - | - | - |")
             why = fb["error"] if fb else fc_why
             out += rows + ["", f"- FreeCAD: peer unavailable: {why}"]
+        if fb and "error" not in fb:
+            sp = best(fb["times"]) / t_o
+            out.append(f"- target >= {TARGET_BREP:g}x faster than FreeCAD slices + faces: "
+                       f"{'met' if sp >= TARGET_BREP else 'not met'} ({sp:.1f}x)")
         out += [f"- StackMold: {o['faces']} exact faces in {LAYERS} planes, polygons at the default chordal "
                 f"tolerance ({Options().chordal_tolerance} mm)", ""]
 
@@ -481,6 +512,12 @@ def end_to_end(meshes, args):
             t_sm = float("nan")
     rows.append(f"| StackMold | {what} | {fmt_s(t_sm)} | {_count(sm_out, '.svg')} SVG, "
                 f"{_count(sm_out, '.dxf')} DXF, {_count(sm_out, '.stl')} STL |")
+    if what.startswith("build"):
+        cmd = [sys.executable, "-m", "StackMold", "plan", f"{stl}:resin_black", "--thickness", str(THICKNESS),
+               "--repair", "--json", str(root / "plan.json")]
+        t_plan, err = _wall(cmd, REPO)
+        rows.append(f"| StackMold | plan only: slice, plan, write the plan JSON | "
+                    f"{fmt_s(t_plan) if not err else 'failed: ' + err} | plan JSON |")
 
     lam_py, why = peer_venv("venv-lamina", install=not args.no_install)
     t_lam = float("nan")
@@ -507,9 +544,65 @@ def end_to_end(meshes, args):
         rows.append("| Lamina | - | - | - |")
         notes.append(f"Lamina: peer unavailable: {why}")
     out += rows + [""]
-    out.append(f"- speed-up of StackMold vs Lamina: {ratio(t_lam, t_sm)}")
+    out.append(f"- speed-up of StackMold (build) vs Lamina: {ratio(t_lam, t_sm)} (target >= {TARGET_E2E:g}x: "
+               f"{'met' if t_lam == t_lam and t_sm == t_sm and t_lam / t_sm >= TARGET_E2E else 'not met'}); "
+               "StackMold writes more than Lamina here (DXF, STEP assembly, manual besides the SVG sheets)")
+    if lam_py and t_lam == t_lam:
+        info = _lamina_info(lam)
+        if info:
+            out.append(f"- Lamina: {info}")
     out += [f"- {n}" for n in notes]
+    out += [""] + stage_times(stl, root / "stages")
     return out + [""]
+
+
+def stage_times(stl, out_dir):
+    """The same build in this process, stage by stage (as cmd_build runs it):
+    where StackMold's end-to-end time goes."""
+    from StackMold.core import pipeline
+    from StackMold.core.progress import NULL as timer
+    lines = ["StackMold build of the bunny in-process, stage by stage:", "",
+             "| stage | time |", "|---|---:|"]
+    opts = pipeline.Options(sheet_thickness=THICKNESS, repair=True)
+    steps = []
+    try:
+        t = time.perf_counter()
+        models = pipeline.load_parts([pipeline.PartSpec(stl, "resin_black", "bunny")], opts, timer)
+        steps.append(("load + check + repair", time.perf_counter() - t))
+        t = time.perf_counter()
+        layered = pipeline.make_instance(models, (), (), opts, timer)
+        steps.append((f"slice + elements ({len(layered.instance.layers)} layers)", time.perf_counter() - t))
+        t = time.perf_counter()
+        plan = pipeline.plan(layered.instance, opts, timer)
+        steps.append((f"plan ({plan.summary.get('casts')} casts)", time.perf_counter() - t))
+        t = time.perf_counter()
+        pipeline.verify(plan)
+        steps.append(("verify", time.perf_counter() - t))
+        t = time.perf_counter()
+        mold = pipeline.make_parts(plan, layered, opts, timer)
+        steps.append(("exact parts", time.perf_counter() - t))
+        t = time.perf_counter()
+        pipeline.write_outputs(mold, plan, opts, str(out_dir), timer)
+        steps.append(("write outputs (SVG, DXF, STL, STEP, manual)", time.perf_counter() - t))
+    except Exception as exc:   # a stage still being finished: show how far it got
+        lines.append(f"| stopped: {type(exc).__name__}: {str(exc)[:120]} | - |")
+    for name, dt in steps:
+        lines.append(f"| {name} | {fmt_s(dt)} |")
+    lines.append(f"| total | {fmt_s(sum(dt for _, dt in steps))} |")
+    return lines + [""]
+
+
+def _lamina_info(folder):
+    plan = _lamina_plan(folder)
+    try:
+        d = json.loads(Path(plan).read_text())
+    except (OSError, ValueError, TypeError):
+        return ""
+    counts = d.get("counts", {})
+    timing = ", ".join(f"{k} {v:.2f} s" for k, v in (d.get("timing") or {}).items() if isinstance(v, (int, float)))
+    notes = [n for n in d.get("notes", []) if "remesh" in n or "watertight" in n]
+    return (f"{counts.get('slices', '?')} slices, {counts.get('parts', '?')} parts; its own timing: {timing}"
+            + (f"; {notes[0]}" if notes else ""))
 
 
 def _lamina_plan(folder):

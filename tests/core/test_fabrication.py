@@ -343,6 +343,17 @@ def test_insert_fits_the_stair_steps():
     assert S.volume(direct) == pytest.approx(S.volume(ins.shape), rel=1e-6)
     with pytest.raises(StackMoldError):
         inserts.make_insert([], [])
+    # from the input part's face index, as the workbench marks them
+    from StackMold.core.layering import Model
+    lay = Layered(inst, models=[Model("brep", A, "cone", shape=cone)])
+    idx = [i for i, f in enumerate(S.faces_of(cone)) if f.IsSame(side[0])][0]
+    got = inserts.inserts_for_faces(mold, lay, 0, [f"Face{idx + 1}"])
+    assert [p.id for p in got] == ["I_02"] and got[0] not in mold.parts
+    assert S.volume(got[0].shape) == pytest.approx(S.volume(ins.shape), rel=1e-6)
+    with pytest.raises(StackMoldError):
+        inserts.inserts_for_faces(mold, lay, 0, ["Face99"])
+    with pytest.raises(StackMoldError):
+        inserts.inserts_for_faces(mold, Layered(inst, models=[Model("mesh", A, "m")]), 0, [0])
 
 
 def test_unknown_prop_element_is_a_user_error():
@@ -361,3 +372,23 @@ def test_stroke_font_covers_ids():
         for ln in lines:
             x0, y0, x1, y1 = ln.bounds
             assert x0 >= 1.0 - 1e-9 and x1 <= 1.0 + w + 1e-9 and y0 >= 2.0 - 1e-9 and y1 <= 2.0 + h + 1e-9
+
+
+def test_cancel_stops_the_build():
+    from StackMold.core.progress import Progress, Cancelled
+
+    class Stop(Progress):
+        def report(self, done, message=""):
+            return done < 2
+    plan, lay = hand_plan()
+    with pytest.raises(Cancelled):
+        P.make_parts(plan, lay, Options(), Stop())
+
+
+@pytest.mark.parametrize("bad", [dict(grid_mode="zigzag"), dict(vent_diameter=0), dict(bed=(0, 400)),
+                                 dict(kerf=5.0), dict(bracket_width=-1)])
+def test_bad_fabrication_options_name_a_fix(bad):
+    plan, lay = hand_plan()
+    with pytest.raises(ParameterError) as exc:
+        P.make_parts(plan, lay, Options(**bad))
+    assert exc.value.fix

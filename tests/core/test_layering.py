@@ -47,12 +47,20 @@ def test_grid_and_ids():
     assert [e.id for e in inst.elements()] == ["e0", "e1", "e2", "e3"]
     assert inst.outline.equals(box(-5, -5, 25, 15))
     assert L.translation == (0.0, 0.0, -5.0)
-    # The offset lifts the model within the grid: one more layer here.
-    L2 = layered([PartSpec(box_mesh(0, 0, 5, 20, 10, 17), "resin_black")], layer_offset=1.5)
-    assert len(L2.instance.layers) == 5 and L2.translation[2] == pytest.approx(-3.5)
+    # The offset lifts the model within the grid; the fifth layer's mid-plane
+    # (13.5) is above the top (13): that layer is dropped, with a warning.
+    L2 = layered([PartSpec(box_mesh(0, 0, 5, 20, 10, 17), "resin_black")], layer_offset=1.0)
+    assert len(L2.instance.layers) == 4 and L2.translation[2] == pytest.approx(-4.0)
+    assert any("top 1 mm" in w for w in L2.warnings)
+    # On a sphere the offset changes the contours.
+    import cadquery as cq
+    ball = cq.Workplane("XY").sphere(10).val().wrapped
+    a = layered([PartSpec(ball, "resin_black")]).instance
+    b = layered([PartSpec(ball, "resin_black")], layer_offset=1.0).instance
+    assert a.layers[0].elements[0].area != pytest.approx(b.layers[0].elements[0].area, rel=1e-3)
 
 
-def test_thickness_checks():
+def test_thickness_checks(monkeypatch):
     part = [PartSpec(box_mesh(0, 0, 0, 10, 10, 32), "resin_black")]
     with pytest.raises(ParameterError) as err:
         layered(part, sheet_thickness=50)
@@ -62,9 +70,12 @@ def test_thickness_checks():
     with pytest.raises(ParameterError) as err:
         layered(part, sheet_thickness=0.01)
     assert "more than 2000" in str(err.value)
-    o = Options(sheet_thickness=0.01)
+    monkeypatch.setattr(layering, "MAX_LAYERS", 10)
+    o = Options(sheet_thickness=2.0)
+    with pytest.raises(ParameterError):
+        layering.make_instance(layering.load_parts(part, o), options=o)
     L = layering.make_instance(layering.load_parts(part, o), options=o, force=True)
-    assert len(L.instance.layers) == 3200
+    assert len(L.instance.layers) == 16
 
 
 def test_later_part_overrides_and_partition():
@@ -91,6 +102,17 @@ def test_orientation_rotated_model_gives_same_layers():
     assert len(rot.layers) == len(ref.layers) == 7
     for a, b in zip(ref.layers, rot.layers):
         assert a.elements[0].area == pytest.approx(b.elements[0].area)
+    # The same for an exact solid, and with an explicit rotation matrix.
+    import cadquery as cq
+    lying = cq.Workplane("XY").box(21, 12, 8).edges("|X").fillet(2).val().wrapped
+    standing = cq.Workplane("XY").box(12, 8, 21).edges("|Z").fillet(2).val().wrapped
+    a = layered([PartSpec(standing, "resin_black")]).instance
+    b = layered([PartSpec(lying, "resin_black")], direction=(1, 0, 0)).instance
+    c = layered([PartSpec(lying, "resin_black")], rotation=(0, 1, 0, 0, 0, 1, 1, 0, 0)).instance
+    assert len(a.layers) == len(b.layers) == len(c.layers) == 7
+    for la, lb, lc in zip(a.layers, b.layers, c.layers):
+        assert la.elements[0].area == pytest.approx(lb.elements[0].area, rel=1e-6)
+        assert la.elements[0].area == pytest.approx(lc.elements[0].area, rel=1e-6)
     R = layering.rotation_to_z((1, 0, 0))
     assert np.allclose(R @ [1, 0, 0], [0, 0, 1]) and np.isclose(np.linalg.det(R), 1)
     assert np.allclose(layering.rotation_to_z((0, 0, -1)) @ [0, 0, -1], [0, 0, 1])
@@ -113,7 +135,7 @@ def test_brushes_on_mesh_depth_and_chord():
     # Chord mode on two sides meeting at a corner: the triangle under the chord.
     inst = layered([part], [Brush(0, [10, 11, 6, 7], "silicone_red", mode="chord")]).instance
     red = [e for e in inst.layers[0].elements if e.material == "silicone_red"][0]
-    assert red.area == pytest.approx(0.5 * 20 * 10 * 0.5, rel=0.01) or red.area == pytest.approx(50, rel=0.01)
+    assert red.area == pytest.approx(0.5 * 20 * 10, rel=1e-6)   # corner (20,10), chord (20,0)-(0,10)
 
 
 def test_brush_on_brep_faces():
@@ -137,7 +159,8 @@ def test_exact_sections_keep_arcs_and_match_mesh():
     from OCP.GeomAbs import GeomAbs_Circle
     from StackMold.core.occ import section, shapes
     solid = cq.Workplane("XY").box(40, 30, 12).faces(">Z").workplane().hole(10).val().wrapped
-    L = layered([PartSpec(BrepText(shapes.to_brep_text(solid)), "plaster")], sheet_thickness=3)
+    L = layered([PartSpec(BrepText(shapes.to_brep_text(solid)), "plaster")], sheet_thickness=3,
+                chordal_tolerance=0.01)
     inst = L.instance
     e = inst.layers[1].elements[0]
     kinds = [BRepAdaptor_Curve(x).GetType() for x in section.edges_of(shapes.from_brep_text(e.brep))]
@@ -174,7 +197,9 @@ def test_components_and_library():
     L = layered([PartSpec((V, F), "resin_black")], components=comps)
     c = {x.id: x for x in L.instance.components}
     assert c["led1"].layers == (7, 9)        # 8.6 mm down from the top at 30
-    assert c["sw"].layers == (4, 5)          # 4 mm box on its side around z = 15
+    # A 4 x 4 box on its side around z = 15: its twist about the axis is free,
+    # so it spans its circumscribed cylinder (radius 2.83 + clearance).
+    assert c["sw"].layers == (3, 6)
     assert L.components[0].dims["d"] == 5.0
     with pytest.raises(ParameterError):
         layered([PartSpec((V, F), "resin_black")], components=[ComponentSpec("x", "box", (0, 0, 0), (0, 0, 1))])
@@ -204,7 +229,7 @@ def test_bad_inputs_have_clear_errors(tmp_path):
         layered([PartSpec((V, F[:-1]), "resin_black")])
     assert "--repair" in str(err.value)
     L = layered([PartSpec((V, F[:-1]), "resin_black")], repair=True)
-    assert any("repaired" in w for w in L.warnings) and len(L.instance.layers) == 4
+    assert any("repaired" in w for w in L.warnings) and len(L.instance.layers) == 3
 
 
 @needs_models

@@ -12,12 +12,10 @@ from functools import reduce
 import ezdxf
 import pytest
 from shapely.geometry import Polygon, Point
-from shapely.ops import unary_union
 
-from StackMold.core.errors import ParameterError, StackMoldError
+from StackMold.core.errors import ParameterError
 from StackMold.core.pipeline import Options
 from StackMold.core.fabrication import parts as P, outputs, nesting, svg as SVG, manual
-from StackMold.core.occ import solids as S
 
 from test_fabrication import hand_plan, circle_plan
 

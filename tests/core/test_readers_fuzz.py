@@ -7,10 +7,11 @@ materials.read_material_file (JSON and TOML), meshio.read_mesh (STL ascii
 and binary, OBJ, PLY ascii and binary, 3MF) and layering.load_parts (the
 same meshes through checking and repair, and STEP / BREP / IGES).
 
-Inputs that are known to escape as another exception are kept out of the
-random strategies and pinned instead by the strict xfail tests at the end
-(each names the reader and the input); when a reader is fixed its xfail
-turns into a failure, the marker goes and the strategy takes them back.
+The tests at the end pin inputs that once escaped as another exception
+(each names the reader and the input).
+B-rep files are read in a child process, because OCCT can crash on a
+damaged STEP; the reader refuses a STEP whose own load check reports
+failures before the transfer that would crash, and any crash fails.
 """
 
 import io
@@ -21,6 +22,7 @@ import re
 import struct
 import subprocess
 import sys
+import threading
 import zlib
 import zipfile
 from pathlib import Path
@@ -36,11 +38,14 @@ from StackMold.core.materials import Material
 from StackMold.core.model import Instance, Plan
 from StackMold.core.pipeline import Options, PartSpec
 
-MODELS = Path(__file__).resolve().parents[3] / "shared" / "models"
+REPO = Path(__file__).resolve().parents[2]
+MODELS = REPO.parent / "shared" / "models"
 
-FUZZ = settings(max_examples=40, deadline=None, derandomize=False,
+# STACKMOLD_FUZZ_EXAMPLES=2000 for a long hunt; the default keeps the file fast.
+EXAMPLES = int(os.environ.get("STACKMOLD_FUZZ_EXAMPLES", "40"))
+FUZZ = settings(max_examples=EXAMPLES, deadline=None,
                 suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
-SLOW = settings(FUZZ, max_examples=12)
+SLOW = settings(FUZZ, max_examples=max(4, EXAMPLES // 3))
 
 
 def clear(fn, *args, **kw):
@@ -562,18 +567,30 @@ class PartsReader:
                                      cwd=str(REPO), env=env)
 
     def ask(self, path):
-        """('ok' | 'clear' | 'other' | 'crash', detail)."""
+        """(kind, detail, load_fails): kind is 'ok', 'clear', 'other' or
+        'crash'; load_fails counts the failures OCCT's own STEP load check
+        found before the transfer (None for other files, or when it died
+        before saying)."""
         if self.proc is None or self.proc.poll() is not None:
             self._start()
         self.proc.stdin.write(f"{path}\n")
         self.proc.stdin.flush()
-        for line in self.proc.stdout:      # OCCT prints its own messages too
-            if line.startswith(ANSWER):
-                kind, _, detail = line[len(ANSWER):].rstrip("\n").partition(" ")
-                return kind, json.loads(detail) if detail else ""
+        load_fails = None
+        watchdog = threading.Timer(READ_TIMEOUT, self.proc.kill)   # a reader that hangs is a failure too
+        watchdog.start()
+        try:
+            for line in self.proc.stdout:      # OCCT prints its own messages too
+                if line.startswith(LOAD_FAILS):
+                    load_fails = int(line[len(LOAD_FAILS):])
+                elif line.startswith(ANSWER):
+                    kind, _, detail = line[len(ANSWER):].rstrip("\n").partition(" ")
+                    return kind, (json.loads(detail) if detail else ""), load_fails
+        finally:
+            watchdog.cancel()
         code = self.proc.wait()
         self.proc = None
-        return "crash", f"the reader's process died (exit {code})"
+        why = f"the reader's process died (exit {code}{', killed after %d s' % READ_TIMEOUT if code == -9 else ''})"
+        return "crash", why, load_fails
 
     def close(self):
         if self.proc is not None and self.proc.poll() is None:
@@ -582,14 +599,35 @@ class PartsReader:
 
 
 CHILD_FLAG = "--load-parts-child"
+READ_TIMEOUT = 120   # s for one file
 ANSWER = "@@answer "
-REPO = Path(__file__).resolve().parents[2]
+LOAD_FAILS = "@@load-fails "
+
+
+def step_load_fails(path):
+    """Failures OCCT's STEP load check reports (syntax errors, unresolved
+    entity references) before any transfer."""
+    from OCP.STEPControl import STEPControl_Reader
+    reader = STEPControl_Reader()
+    reader.ReadFile(str(path))
+    checks = reader.WS().ModelCheckList(True)
+    fails = 0
+    checks.Start()
+    while checks.More():
+        fails += checks.Value().NbFails()
+        checks.Next()
+    return fails
 
 
 def _child():
     import traceback
     for line in sys.stdin:
         path = line.rstrip("\n")
+        if path.lower().endswith((".step", ".stp")) and os.path.isfile(path):
+            try:
+                print(LOAD_FAILS + str(step_load_fails(path)), flush=True)
+            except Exception:
+                pass     # the real reader below says what is wrong
         try:
             models = load(path)
             check_models(models)
@@ -609,16 +647,10 @@ def parts_reader():
     reader.close()
 
 
-def unresolved_references(step_text):
-    """Entity numbers a STEP text refers to but never defines."""
-    defined = set(re.findall(r"^\s*#(\d+)\s*=", step_text, re.M))
-    return set(re.findall(r"#(\d+)", step_text)) - defined
-
-
-def expect_clear_brep(reader, path, text=None):
-    kind, detail = reader.ask(path)
-    if kind == "crash" and text is not None and unresolved_references(text):
-        return kind   # the known OCCT crash: pinned by test_step_with_a_missing_entity_crashes_the_reader
+def expect_clear_brep(reader, path):
+    kind, detail, load_fails = reader.ask(path)
+    if kind == "crash" and load_fails:
+        return kind   # the known OCCT crash: pinned by test_step_with_a_broken_entity_crashes_the_reader
     assert kind in ("ok", "clear"), f"{path}: {kind}: {detail}"
     return kind
 
@@ -638,7 +670,7 @@ def _small_step(path):
 
 
 def test_small_step_reads(scratch, small_step, parts_reader):
-    assert parts_reader.ask(put(scratch, "block.step", small_step)) == ("ok", "")
+    assert parts_reader.ask(put(scratch, "block.step", small_step)) == ("ok", "", 0)
 
 
 @SLOW
@@ -657,7 +689,7 @@ def test_load_parts_damaged_step(scratch, small_step, parts_reader, data):
         for _ in range(data.draw(st.integers(1, 6))):
             chars[data.draw(st.integers(0, len(chars) - 1))] = data.draw(st.sampled_from(list("0123456789(),;'#=.E-")))
         text = "".join(chars)
-    expect_clear_brep(parts_reader, put(scratch, "s.step", text), text)
+    expect_clear_brep(parts_reader, put(scratch, "s.step", text))
 
 
 @SLOW
@@ -672,12 +704,12 @@ def test_load_parts_truncated_real_step(scratch, parts_reader):
         pytest.skip("shared/models/featuretype.STEP is not there")
     raw = step.read_bytes()
     for cut in (0, 10, len(raw) // 3, len(raw) - 200):
-        assert parts_reader.ask(put(scratch, "cut.step", raw[:cut])) == ("clear", "")
+        assert parts_reader.ask(put(scratch, "cut.step", raw[:cut]))[:2] == ("clear", "")
 
 
 def test_load_parts_unknown_suffix_and_missing(scratch, parts_reader):
     assert clear(load, put(scratch, "model.dwg", b"AC1032")) is None
-    assert parts_reader.ask(scratch / "missing.step") == ("clear", "")
+    assert parts_reader.ask(scratch / "missing.step")[:2] == ("clear", "")
     assert clear(load, scratch / "missing.stl") is None
 
 
@@ -699,22 +731,15 @@ def _big_int_doc(where):
     return json.dumps(d)
 
 
-@pytest.mark.xfail(strict=True, raises=OverflowError,
-                   reason="planfile._number / Material.from_json: math.isfinite/float of an integer "
-                          "beyond float range raises OverflowError")
 @pytest.mark.parametrize("where", ["sheet_thickness", "z0", "eps_area", "material"])
 def test_plan_integer_beyond_float_range(where):
     clear(planfile.loads, _big_int_doc(where))
 
 
-@pytest.mark.xfail(strict=True, raises=OverflowError,
-                   reason="Material.from_json catches TypeError/ValueError, not OverflowError")
 def test_material_integer_beyond_float_range(scratch):
     clear(materials.read_material_file, put(scratch, "big.json", '{"x": {"cure_minutes": 1%s}}' % ("0" * 400)))
 
 
-@pytest.mark.xfail(strict=True, raises=TypeError,
-                   reason="meshio._read_3mf: float(None) for a vertex without a z attribute")
 def test_3mf_vertex_without_z(scratch):
     xml = ('<model unit="millimeter"><resources><object id="1"><mesh><vertices>'
            '<vertex x="0" y="0"/><vertex x="1" y="0" z="0"/><vertex x="0" y="1" z="0"/></vertices>'
@@ -726,8 +751,6 @@ def test_3mf_vertex_without_z(scratch):
     clear(meshio.read_mesh, put(scratch, "noz.3mf", buf.getvalue()))
 
 
-@pytest.mark.xfail(strict=True, raises=zlib.error,
-                   reason="meshio.read_mesh: zlib.error from a corrupt deflate stream in a 3MF is not caught")
 def test_3mf_corrupt_deflate_stream(scratch):
     V, F = _octahedron()
     raw = bytearray(three_mf(V, F, zipfile.ZIP_DEFLATED))
@@ -737,26 +760,44 @@ def test_3mf_corrupt_deflate_stream(scratch):
     clear(meshio.read_mesh, put(scratch, "corrupt.3mf", bytes(raw)))
 
 
-@pytest.mark.xfail(strict=True, raises=ValueError,
-                   reason="planfile.loads accepts NaN in an extra key (JSON allows the NaN literal) but "
-                          "planfile.dumps refuses to write it back (allow_nan=False)")
-def test_plan_nan_in_extra_key_round_trip():
+def test_plan_nan_is_refused_so_every_file_read_can_be_written_back():
     d = json.loads(json.dumps(valid_docs()["four_layer"]))
     d["note"] = float("nan")
-    planfile.dumps(clear(planfile.loads, json.dumps(d)))
+    with pytest.raises(planfile.PlanFileError, match="NaN"):
+        planfile.loads(json.dumps(d))
+    assert planfile.dumps(planfile.loads(json.dumps(valid_docs()["four_layer"])))
 
 
-@pytest.mark.xfail(strict=True, reason="OCCT's STEP transfer (occ.shapes.read_shape -> "
-                                       "STEPControl_Reader.TransferRoots) segfaults when a LINE that a "
-                                       "DEFINITIONAL_REPRESENTATION refers to is missing")
-def test_step_with_a_missing_entity_crashes_the_reader(scratch, small_step, parts_reader):
-    lines = small_step.splitlines(keepends=True)
-    # the first 2D line of a pcurve: referred to by a DEFINITIONAL_REPRESENTATION
-    rep = next(l for l in lines if "DEFINITIONAL_REPRESENTATION" in l)
-    target = re.search(r"\(\(#(\d+)\)", rep).group(1)
-    text = "".join(l for l in lines if not re.match(rf"#{target}\s*=\s*LINE\(", l))
+def _missing_pcurve_line(text):
+    """Drop the 2D LINE of the first pcurve on a cylindrical face (what a
+    DEFINITIONAL_REPRESENTATION refers to)."""
+    cylinders = set(re.findall(r"^#(\d+) = CYLINDRICAL_SURFACE\(", text, re.M))
+    reps = [rep for surf, rep in re.findall(r"PCURVE\('',#(\d+),#(\d+)\)", text) if surf in cylinders]
+    line = re.search(rf"^#{reps[0]} = DEFINITIONAL_REPRESENTATION\('',\(#(\d+)\)", text, re.M).group(1)
+    return re.sub(rf"^#{line} = LINE\(.*\n", "", text, count=1, flags=re.M)
+
+
+def _garbled_vector(text):
+    """Break the syntax of the first VECTOR entity ('#n =0VECTOR(...)')."""
+    return re.sub(r"(#\d+ =) (VECTOR\()", lambda m: m.group(1) + "0" + m.group(2), text, count=1)
+
+
+BROKEN_STEP = pytest.mark.parametrize("damage", [_missing_pcurve_line, _garbled_vector],
+                                      ids=["missing-line", "garbled-vector"])
+
+
+@BROKEN_STEP
+def test_broken_step_entities_show_in_occt_load_check(scratch, small_step, parts_reader, damage):
+    """The damage below is visible before the transfer: a reader can refuse it there."""
+    text = damage(small_step)
     assert text != small_step
-    assert parts_reader.ask(put(scratch, "missing-line.step", text))[0] in ("ok", "clear")
+    assert parts_reader.ask(put(scratch, "broken.step", text))[2] > 0
+
+
+@BROKEN_STEP
+def test_step_with_a_broken_entity_crashes_the_reader(scratch, small_step, parts_reader, damage):
+    kind, detail, _ = parts_reader.ask(put(scratch, "broken.step", damage(small_step)))
+    assert kind in ("ok", "clear"), detail
 
 
 if __name__ == "__main__" and sys.argv[1:] == [CHILD_FLAG]:

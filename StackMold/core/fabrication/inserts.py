@@ -51,9 +51,9 @@ def cavity_region(instance):
     return S.compound(solids)
 
 
-def add_inserts(mold, instance, face_groups, thickness=THICKNESS, extend=EXTEND):
-    """Make one insert per face group and add them to the mold as parts
-    I01, I02...; returns the new parts."""
+def make_insert_parts(mold, instance, face_groups, thickness=THICKNESS, extend=EXTEND):
+    """One insert part per face group, numbered after the mold's existing
+    inserts (I01, I02...). The mold is not changed."""
     # the cavities are exactly where no sheet is: keeping the shell inside
     # them is subtracting the sheets (and keeps it out of slots and vents)
     region = cavity_region(instance)
@@ -62,9 +62,46 @@ def add_inserts(mold, instance, face_groups, thickness=THICKNESS, extend=EXTEND)
     for i, faces in enumerate(face_groups):
         shape = make_insert(list(faces), None, thickness, extend, region)
         n = start + i
-        part = MoldPart(L.insert_id(n), "insert", L.insert_label(n), None, None, KIND_COLORS["insert"],
-                        shape, None, {"faces": len(faces), "thickness": thickness, "extend": extend,
-                                      "volume_mm3": S.volume(shape)})
-        mold.parts.append(part)
-        new.append(part)
+        new.append(MoldPart(L.insert_id(n), "insert", L.insert_label(n), None, None, KIND_COLORS["insert"],
+                            shape, None, {"faces": len(faces), "thickness": thickness, "extend": extend,
+                                          "volume_mm3": S.volume(shape)}))
     return new
+
+
+def add_inserts(mold, instance, face_groups, thickness=THICKNESS, extend=EXTEND):
+    """make_insert_parts, added to the mold; returns the new parts."""
+    new = make_insert_parts(mold, instance, face_groups, thickness, extend)
+    mold.parts.extend(new)
+    return new
+
+
+def _face_index(f, n, name):
+    if isinstance(f, str) and f.startswith("Face") and f[4:].isdigit():
+        i = int(f[4:]) - 1          # FreeCAD's sub-element names count from 1
+    elif isinstance(f, int) and not isinstance(f, bool):
+        i = f
+    else:
+        raise StackMoldError(f"face {f!r} of part {name} is neither an index nor 'FaceN'",
+                             "mark the faces again")
+    if not 0 <= i < n:
+        raise StackMoldError(f"part {name} has no face {f!r} (it has {n})",
+                             "the model changed: mark its high-fidelity faces again")
+    return i
+
+
+def inserts_for_faces(mold, layered, part_index, faces, options=None):
+    """The insert for faces of input part `part_index` (face indices from 0
+    in the part's face order, or 'FaceN' names), in the mold frame.
+    Returns the new parts; the caller adds them to the mold."""
+    try:
+        model = layered.models[part_index]
+    except (IndexError, TypeError):
+        raise StackMoldError(f"there is no input part {part_index} for the insert",
+                             "mark the high-fidelity faces on one of the mold's parts") from None
+    name = getattr(model, "name", "") or f"#{part_index}"
+    if getattr(model, "kind", "brep") != "brep" or getattr(model, "shape", None) is None:
+        raise StackMoldError(f"part {name} is a mesh: inserts copy exact faces",
+                             "load the part as STEP or BREP to make high-fidelity inserts")
+    all_faces = S.faces_of(model.shape)
+    chosen = [all_faces[_face_index(f, len(all_faces), name)] for f in faces]
+    return make_insert_parts(mold, layered.instance, [chosen])

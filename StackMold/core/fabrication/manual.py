@@ -20,6 +20,7 @@ SHEET_FILL = "#e8d9b5"
 PROP_FILL = "#9aa0a8"
 EMPTY_FILL = "#ffffff"
 CAST_STROKE = "#d00000"
+FIXTURE_FILL = "#3a9a4a"
 
 CSS = """
 body{font-family:sans-serif;max-width:60em;margin:1em auto;padding:0 1em;color:#222}
@@ -59,7 +60,13 @@ class _Stack:
         m = self.inst.materials.get(material)
         return m.color if m else "#888888"
 
-    def top_view(self, h, state, highlight, title):
+    def fixtures_in(self, step_index):
+        """Fixtures whose component went in at or before this step."""
+        done = {s.get("id") for s in self.plan.steps[:step_index + 1]
+                if s.get("op") in ("insert_component", "insert_fixture")}
+        return [fx for cid, fx in sorted(self.mold.fixtures.items()) if cid in done]
+
+    def top_view(self, h, state, highlight, title, fixtures=()):
         """What you see looking down into the box: each layer only where
         every sheet and filled compartment above it leaves it open."""
         inst = self.inst
@@ -88,6 +95,10 @@ class _Stack:
                 else:
                     see_through.append(vis)
             open_ = unary_union(see_through) if see_through else Polygon()
+        for fx in fixtures:
+            foot = unary_union([p for k, p in fx.cutouts.items() if k < h])
+            if not foot.is_empty:
+                items.append((foot, FIXTURE_FILL, "#1a5a2a", 0.8, "fixture"))
         for eid in highlight:
             e = self.emap.get(eid)
             if e is not None:
@@ -297,7 +308,7 @@ def manual_html(mold, plan, options, stock_sheets, report, catalog_svg, placemen
         out.append(f"<h3>Step {n}: {_h(title)}</h3>")
         out.extend(f"<p>{p}</p>" if not p.startswith("<div") else p for p in paras)
         out.append('<div class="drawings">')
-        out.append(f'<figure class="top">{stack.top_view(h, state, highlight, f"step {n} top view")}'
+        out.append(f'<figure class="top">{stack.top_view(h, state, highlight, f"step {n} top view", stack.fixtures_in(st.index))}'
                    f"<figcaption>Top view of the stack ({h} sheet{'s' if h != 1 else ''})</figcaption></figure>")
         out.append(f'<figure class="side">{stack.side_view(h, state, highlight, f"step {n} section")}'
                    "<figcaption>Section through the layers</figcaption></figure>")

@@ -112,7 +112,7 @@ def _write_all(mold, plan, options, root, progress, all_stl, step):
         X.write_step([(p.id, p.shape, p.color) for p in mold.parts], os.path.join(root, "mold.step"))
         files.append("mold.step")
     _step(progress, len(stocks) + 2, "mold.step")
-    _write(os.path.join(root, "plan.json"), planfile.dumps(plan))
+    _write(os.path.join(root, "plan.json"), planfile.dumps(rep.without_timings(plan)))
     files.append("plan.json")
     files += ["manual/index.html", "report.json"]
     report = rep.build_report(mold, plan, options, stocks, files)

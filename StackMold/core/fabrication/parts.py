@@ -15,7 +15,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Optional
 
-from shapely.geometry import Polygon, MultiPolygon, LineString, MultiLineString, Point, box
+from shapely.geometry import Polygon, LineString, Point, box
 from shapely.ops import unary_union, polylabel
 from shapely.prepared import prep
 
@@ -200,7 +200,7 @@ def place_label(region, text, heights=LABEL_HEIGHTS, pad=0.8, prefer=None):
         for g in pieces[:3]:
             if g.area < w * h:
                 continue
-            c = polylabel(g, tolerance=0.1)
+            c = polylabel(g, tolerance=max(0.1, h / 4))
             xs.append(c.x - w / 2)
             ys.append(c.y - h / 2)
         step = max(h / 2, (maxx - minx) / 40, (maxy - miny) / 40)
@@ -445,7 +445,11 @@ class _Builder:
         minx, miny, maxx, maxy = self.R.bounds
         foot = unary_union([c for c in self.cav if not c.is_empty])
         fminx, fminy, fmaxx, fmaxy = foot.bounds if not foot.is_empty else (minx, miny, maxx, maxy)
-        keep = self.R.buffer(-0.8, join_style=2).difference(foot.buffer(1.0, join_style=2))
+        # brackets stay clear of the model, the vents and the fixtures' cut-outs
+        taken = [foot.buffer(1.0, join_style=2)]
+        taken += [c.buffer(1.0) for holes in self.sheet_holes.values() for c in holes]
+        taken += [c.buffer(1.0, join_style=2) for cs in self.cutouts.values() for c in cs]
+        keep = self.R.buffer(-0.8, join_style=2).difference(unary_union(taken))
         pkeep = prep(keep)
         w = o.bracket_width
         clr = o.clearance
@@ -581,8 +585,9 @@ class _Builder:
                         keep_out = keep_out.union(b2.buffer(1.0))
                 perforate = []
                 if frame and o.grid_mode != "off":
-                    ko = unary_union([g for g in (keep_out, extra_holes.buffer(1.0) if not extra_holes.is_empty
-                                                  else None) if g is not None]) if (keep_out or not extra_holes.is_empty) else None
+                    avoid = [g for g in (keep_out, None if extra_holes.is_empty else extra_holes.buffer(1.0))
+                             if g is not None]
+                    ko = unary_union(avoid) if avoid else None
                     grid = _grid_lines(piece, o.grid_spacing, ko)
                     if o.grid_mode == "perforate":
                         perforate = _dashes(grid, *PERFORATION)
@@ -641,9 +646,10 @@ class _Builder:
             if not self.inst.is_dissolvable(e.material):
                 continue
             layer = self.inst.layers[e.layer]
-            solid = S.prism(_element_face(e), layer.z0, layer.z1 - layer.z0)
+            face = _element_face(e)
+            solid = S.prism(face, layer.z0, layer.z1 - layer.z0)
             m = self.inst.materials[e.material]
-            vol = S.volume(solid)
+            vol = S.area(face) * (layer.z1 - layer.z0)    # a prism: no need to integrate
             parts.append(MoldPart(
                 L.dissolvable_id(e.id), "dissolvable", e.id, e.layer, e.material, m.color, solid, None,
                 {"element": e.id, "volume_mm3": vol, "volume_ml": vol / 1000.0}))
@@ -710,17 +716,18 @@ class _Builder:
             for wy, ya, yb in (("front", Y0, Y0 + t), ("back", Y1 - t, Y1)):
                 for i, (a, b) in enumerate(_fingers(zb, zt, finger, avoid=(z_base - t, z_base))):
                     cells.append(((xa, ya, a, xb, yb, b), wy if i % 2 == 0 else wx))
-        # plate frames: local (x, y) axes and how the world maps onto them
+        # each plate: the world axes of its profile, its plane, and the face
+        # it grows from (the side that meets the stack or the base)
         frames = {
-            "base": ((0.0, 0.0, z_base - t), (1, 0, 0), (0, 1, 0), (0, 1)),
-            "front": ((0.0, Y0 + t, 0.0), (1, 0, 0), (0, 0, 1), (0, 2)),
-            "back": ((0.0, Y1, 0.0), (1, 0, 0), (0, 0, 1), (0, 2)),
-            "left": ((X0, 0.0, 0.0), (0, 1, 0), (0, 0, 1), (1, 2)),
-            "right": ((X1 - t, 0.0, 0.0), (0, 1, 0), (0, 0, 1), (1, 2)),
+            "base": ((0, 1), "xy", z_base, -t),
+            "front": ((0, 2), "xz", Y0, t),
+            "back": ((0, 2), "xz", Y1, -t),
+            "left": ((1, 2), "yz", X0, t),
+            "right": ((1, 2), "yz", X1, -t),
         }
         for panel in L.BOX_PANELS:
             sl = slabs[panel]
-            origin, u, v, (ia, ib) = frames[panel]
+            (ia, ib), plane, at, thick = frames[panel]
             rect = box(sl[ia], sl[ib], sl[ia + 3], sl[ib + 3])
             lost = []
             for cb, owner in cells:
@@ -732,13 +739,8 @@ class _Builder:
             if panel == "base" and self.slots:
                 prof = prof.difference(self.slot_geom)
             prof = _largest(prof)
-            face = S.polygon_face(prof)
-            if panel == "base":
-                face = S.cut(S.polygon_face(_largest(rect.difference(unary_union(lost)))), self.slot_faces) \
-                    if self.slots else face
-                fs = S.faces_of(S.unify(face))
-                face = fs[0] if len(fs) == 1 else S.polygon_face(prof)
-            solid = S.plate(face, t, origin, u, v)
+            solid, _ = S.axis_plate(prof, plane, at, thick)
+            face = S.polygon_face(prof)     # the flat profile the laser cuts
             label = L.box_label(panel)
             inner = prof.buffer(-t - 1.0, join_style=2)
             strokes, _ = place_label(inner if not inner.is_empty else prof, label)
@@ -795,8 +797,8 @@ class _Builder:
         n = len(self.inst.layers)
         p.stage("parts", total=n)
         self._vents()
-        self._slots()
         self._fixtures()
+        self._slots()
         parts = []
         self._sheets(parts)
         self._props(parts)
@@ -821,7 +823,6 @@ def _sliver(g, min_feature):
 
 
 def _sliver_face(f, min_feature):
-    from shapely.geometry import Polygon as _P
     a = S.area(f)
     per = S.perimeter(f)
     return per <= 0 or 2.0 * a / per < 0.5 * min_feature
@@ -859,4 +860,30 @@ def make_parts(plan, layered=None, options=None, progress=NULL):
         options = Options()
     if not plan.instance.layers:
         raise StackMoldError("the plan has no layers", "slice a model first")
+    check_options(options)
     return _Builder(plan, layered, options, progress).build()
+
+
+GRID_MODES = ("engrave", "perforate", "off")
+
+
+def check_options(o):
+    """The fabrication parameters a user can get wrong, each with a fix."""
+    from ..errors import ParameterError
+    if o.grid_mode not in GRID_MODES:
+        raise ParameterError(f"grid mode '{o.grid_mode}' is not known", "use engrave, perforate or off")
+    for name, v in (("vent diameter", o.vent_diameter), ("bracket width", o.bracket_width),
+                    ("grid spacing", o.grid_spacing)):
+        if not (isinstance(v, (int, float)) and v == v) or v <= 0:
+            raise ParameterError(f"{name} {v} mm is not positive", f"give the {name} in mm, e.g. 3")
+    try:
+        bw, bh = (float(x) for x in o.bed)
+    except (TypeError, ValueError):
+        raise ParameterError(f"laser bed {o.bed!r} is not a size", "give it as width x height in mm, e.g. 600x400") from None
+    if bw <= 0 or bh <= 0:
+        raise ParameterError(f"laser bed {bw:g} x {bh:g} mm is not a size", "give it in mm, e.g. 600x400")
+    if o.part_spacing < 0 or o.spillage < 0:
+        raise ParameterError("part spacing and spillage cannot be negative", "use 0 to switch them off")
+    if o.kerf >= 2.0:
+        raise ParameterError(f"kerf {o.kerf} mm is wider than any laser cuts",
+                             "give the kerf in mm, typically 0.1-0.3 (0 = off)")

@@ -163,11 +163,26 @@ def build_report(mold, plan, options, stock_sheets, files):
             "total_minutes": total,
             "total_hours": total / 60.0,
         },
-        "summary": dict(sorted(plan.summary.items())) if plan.summary else {},
+        "summary": _steady(plan.summary),
         "warnings": list(mold.warnings),
         "files": sorted(files),
     }
     return _round(report)
+
+
+def _timing(key):
+    return key.endswith(("_ms", "_s", "_seconds")) or key in ("elapsed", "seconds")
+
+
+def _steady(summary):
+    """The plan summary without how long the search took: a build is the
+    same file whether the plan came quickly or slowly."""
+    return {k: v for k, v in sorted((summary or {}).items()) if not _timing(k)}
+
+
+def without_timings(plan):
+    from dataclasses import replace
+    return replace(plan, summary=_steady(plan.summary))
 
 
 def dumps(report):

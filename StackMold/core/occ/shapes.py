@@ -47,6 +47,12 @@ def read_shape(path):
         reader = STEPControl_Reader()
         if reader.ReadFile(path) != IFSelect_RetDone:
             raise InputError(f"{path} is not a readable STEP file", "export it again (AP203/AP214/AP242)")
+        # OCCT's transfer can crash on entities that failed to load: refuse
+        # the file on its own load check first.
+        fails = _step_load_fails(reader)
+        if fails:
+            raise InputError(f"{path} is a damaged STEP file ({fails} entities with syntax errors or "
+                             f"missing references)", "export it again from your modeller")
         reader.TransferRoots()
         shape = reader.OneShape()
     elif ext in (".iges", ".igs"):
@@ -68,6 +74,16 @@ def read_shape(path):
     if shape is None or shape.IsNull() or not face_list(shape):
         raise InputError(f"{path} holds no faces", "export the solid, not only sketches or points")
     return shape
+
+
+def _step_load_fails(reader):
+    checks = reader.WS().ModelCheckList(True)
+    fails = 0
+    checks.Start()
+    while checks.More():
+        fails += checks.Value().NbFails()
+        checks.Next()
+    return fails
 
 
 def from_brep_text(text):

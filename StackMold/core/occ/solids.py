@@ -7,12 +7,11 @@ pieces (box walls, brackets, wedges). Face edges come back out as lines,
 arcs and circles so the laser files keep arcs where the input was exact.
 """
 
-import io
 import math
 
 from OCP.BRep import BRep_Builder, BRep_Tool
 from OCP.BRepAdaptor import BRepAdaptor_Curve
-from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse, BRepAlgoAPI_Common, BRepAlgoAPI_Section
+from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse, BRepAlgoAPI_Common
 from OCP.BRepBuilderAPI import (BRepBuilderAPI_MakePolygon, BRepBuilderAPI_MakeFace,
                                 BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeWire,
                                 BRepBuilderAPI_Transform)
@@ -29,9 +28,9 @@ from OCP.GProp import GProp_GProps
 from OCP.GeomAbs import GeomAbs_Line, GeomAbs_Circle, GeomAbs_Arc, GeomAbs_Intersection
 from OCP.ShapeUpgrade import ShapeUpgrade_UnifySameDomain
 from OCP.TopAbs import TopAbs_FACE, TopAbs_SOLID, TopAbs_WIRE, TopAbs_REVERSED, TopAbs_EDGE
-from OCP.TopExp import TopExp_Explorer, TopExp
+from OCP.TopExp import TopExp_Explorer
 from OCP.TopTools import TopTools_ListOfShape
-from OCP.TopoDS import TopoDS, TopoDS_Shape, TopoDS_Compound
+from OCP.TopoDS import TopoDS, TopoDS_Compound
 from OCP.gp import gp_Pnt, gp_Vec, gp_Dir, gp_Ax2, gp_Ax3, gp_Circ, gp_Trsf, gp_Pln
 
 # Tolerance for the fuzzy booleans: the elements of one layer share edges
@@ -42,15 +41,14 @@ FUZZY = 1e-5
 # ----------------------------------------------------------------- BREP text
 
 def brep_text(shape):
-    buf = io.BytesIO()
-    BRepTools.Write_s(shape, buf)
-    return buf.getvalue().decode("ascii")
+    from .shapes import to_brep_text
+    return to_brep_text(shape)
 
 
 def shape_from_brep(text):
-    shape = TopoDS_Shape()
-    BRepTools.Read_s(shape, io.BytesIO(text.encode("ascii")), BRep_Builder())
-    return shape
+    """The shape of BREP text; InputError (cause and fix) for garbage."""
+    from .shapes import from_brep_text
+    return from_brep_text(text)
 
 
 # -------------------------------------------------------------- exploration
@@ -169,7 +167,8 @@ def polygon_face(poly, z=0.0):
     for ring in poly.interiors:
         mf.Add(_ring_wire(ring.coords, z))
     face = mf.Face()
-    return _fixed(face)
+    # a valid shapely polygon, oriented, gives a valid face as it is
+    return face if poly.is_valid else _fixed(face)
 
 
 def _fixed(face):
@@ -355,7 +354,6 @@ def thicken_face(face, thickness):
 
 def section_z(shape, z):
     """Faces of the solid's section by the plane z (for checks)."""
-    from OCP.BRepAlgoAPI import BRepAlgoAPI_Common as _C
     big = 1e5
     slab = box_solid(-big, -big, z - 1e-7, big, big, z + 1e-7)
     return common(shape, slab)
@@ -546,3 +544,36 @@ def is_polygonal(face):
             return False
         exp.Next()
     return True
+
+
+def axis_plate(poly, plane, at, thickness):
+    """A plate in world coordinates: the shapely polygon's (a, b) laid on
+    the axis plane 'xy', 'xz' or 'yz' at `at` on the third axis, extruded
+    by `thickness` (signed) along that axis. Built in place, not moved
+    there, so faces meant to coincide with other parts' faces do so to
+    the last bit (booleans on the assembly need that)."""
+    from shapely.geometry.polygon import orient
+
+    def pt(a, b):
+        if plane == "xy":
+            return gp_Pnt(a, b, at)
+        if plane == "xz":
+            return gp_Pnt(a, at, b)
+        return gp_Pnt(at, a, b)
+
+    def wire(coords):
+        mp = BRepBuilderAPI_MakePolygon()
+        pts = list(coords)[:-1]
+        for a, b in pts:
+            mp.Add(pt(float(a), float(b)))
+        mp.Close()
+        return mp.Wire()
+
+    poly = orient(poly, 1.0)
+    mf = BRepBuilderAPI_MakeFace(wire(poly.exterior.coords), True)
+    for r in poly.interiors:
+        mf.Add(wire(r.coords))
+    face = _fixed(mf.Face())
+    vec = {"xy": gp_Vec(0, 0, thickness), "xz": gp_Vec(0, thickness, 0), "yz": gp_Vec(thickness, 0, 0)}[plane]
+    solids = solids_of(BRepPrimAPI_MakePrism(face, vec, True).Shape())
+    return (solids[0] if len(solids) == 1 else compound(solids)), face
