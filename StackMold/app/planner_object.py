@@ -57,6 +57,10 @@ OPTION_PROPERTIES = (
      "Slivers thinner than this cannot be cut and are reported"),
     ("TimeLimit", "App::PropertyFloat", "Planning", "time_limit", _D.time_limit,
      "Seconds the planner may search for fewer casts; the best plan found so far is kept"),
+    ("Seed", "App::PropertyInteger", "Planning", "seed", _D.seed,
+     "Tie-break seed of the planner: the same seed gives the same plan"),
+    ("AllowManySheets", "App::PropertyBool", "Mold", "force", _D.force,
+     "Accept more than 2000 sheets (otherwise such a thickness is refused as a likely typo)"),
     ("Kerf", "App::PropertyLength", "Laser", "kerf", _D.kerf,
      "Width the laser burns away; outlines are compensated by half of it (0 = off)"),
     ("BedWidth", "App::PropertyLength", "Laser", "bed[0]", _D.bed[0],
@@ -79,6 +83,8 @@ OPTION_PROPERTIES = (
      "Play between the sheets and the alignment box walls"),
     ("Spillage", "App::PropertyFloat", "Casting", "spillage", _D.spillage,
      "Extra material to mix for each cast, as a fraction (0.15 = 15 %)"),
+    ("DissolvableMaterial", "App::PropertyString", "Casting", "dissolvable", _D.dissolvable,
+     "Material cast into trapped regions that cannot be cut from a sheet (melted out after demolding)"),
     ("MaterialsFile", "App::PropertyFile", "Casting", "materials_file", "",
      "Your own materials (JSON or TOML), added to the built-in library"),
 )
@@ -181,6 +187,8 @@ def options_of(obj):
             v = float(v)
         elif ptype == "App::PropertyBool":
             v = bool(v)
+        elif ptype == "App::PropertyInteger":
+            v = int(v)
         else:
             v = str(v)
         if fieldname.startswith("bed["):
