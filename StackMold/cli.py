@@ -46,8 +46,12 @@ def _add_model_options(p):
     p.add_argument("--repair", action="store_true",
                    help="repair meshes (merge vertices, fix winding, close small holes) and report what changed")
     p.add_argument("--brush", action="append", default=[], metavar="PART:FACES:MATERIAL[:DEPTH[:MODE]]",
-                   help="paint MATERIAL onto faces of part number PART (0-based): FACES is a list like "
-                        "3,5-9; DEPTH in mm (default 2), MODE depth|chord (default depth)")
+                   help="paint MATERIAL onto faces of part number PART (0-based). FACES: indices 3,5-9; "
+                        "'z>40' / 'z<10' (centroid above/below a height); top:15 / bottom:15 (the top or "
+                        "bottom 15%% of the part's height); normal:+z:30 (normal within 30 degrees of +z); "
+                        "near:X,Y,Z:R (within R of a point). Heights and points are in mm in the mold frame: "
+                        "cast direction up, the model's lowest point at z = 0. DEPTH in mm (default 2), "
+                        "MODE depth|chord (default depth)")
     p.add_argument("--time-limit", type=float, metavar="S", help="planner time limit in seconds (default 10)")
     p.add_argument("--materials", metavar="FILE", help="extra materials (JSON or TOML)")
     p.add_argument("--force", action="store_true", help="accept more than 2000 sheets")
@@ -109,18 +113,27 @@ def _parse_faces(text):
 
 
 def _brushes(args, nparts):
+    """--brush PART:FACES:MATERIAL[:DEPTH[:MODE]]; FACES is an index list or
+    a selector (brushes.py) that the layering resolves on the loaded part."""
     from .core.pipeline import Brush
     from .core.errors import ParameterError
+    from .core import brushes
     out = []
     for spec in args.brush:
         bits = spec.split(":")
         try:
-            part, faces, mat = int(bits[0]), _parse_faces(bits[1]), bits[2]
-            depth = float(bits[3]) if len(bits) > 3 else 2.0
-            mode = bits[4] if len(bits) > 4 else "depth"
+            part = int(bits[0])
+            faces, used = brushes.take(bits[1:])
+            rest = bits[1 + used:]
+            mat = rest[0]
+            depth = float(rest[1]) if len(rest) > 1 and rest[1] else 2.0
+            mode = rest[2] if len(rest) > 2 else "depth"
+            if len(rest) > 3 or not mat:
+                raise ValueError
         except (IndexError, ValueError):
             raise ParameterError(f"--brush '{spec}' is not PART:FACES:MATERIAL[:DEPTH[:MODE]]",
-                                 "e.g. --brush 0:12-20:silicone_red:3") from None
+                                 "e.g. --brush 0:12-20:silicone_red:3 or --brush 0:top:15:silicone_red "
+                                 "(" + brushes.HELP + ")") from None
         if not 0 <= part < nparts:
             raise ParameterError(f"--brush '{spec}' names part {part}, but there are {nparts} parts",
                                  "parts are numbered from 0 in the order given")
@@ -199,7 +212,6 @@ def _build(args, layered, opts):
     from .core.describe import describe_plan
     from .core.progress import PrintProgress
     progress = PrintProgress()
-    t0 = time.perf_counter()
     for w in layered.warnings:
         print(f"warning: {w}", file=sys.stderr)
     plan = pipeline.plan(layered.instance, opts, progress)
@@ -210,7 +222,7 @@ def _build(args, layered, opts):
     mold = pipeline.make_parts(plan, layered, opts, progress)
     result = pipeline.write_outputs(mold, plan, opts, args.out, progress)
     print(describe_plan(plan))
-    print(f"\nmold written to {os.path.abspath(args.out)} in {time.perf_counter() - t0:.1f} s:")
+    print(f"\nmold written to {os.path.abspath(args.out)} in {time.perf_counter() - _START[0]:.1f} s:")
     for f in getattr(result, "files", []):
         print(f"  {f}")
     return 0
@@ -307,7 +319,11 @@ def parser():
     return p
 
 
+_START = [time.perf_counter()]   # the build time reported includes slicing
+
+
 def main(argv=None):
+    _START[0] = time.perf_counter()
     p = parser()
     args = p.parse_args(argv)
     if not getattr(args, "func", None):

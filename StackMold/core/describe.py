@@ -1,10 +1,12 @@
 """The plan as a numbered list of instructions a mold maker follows."""
 
+from .fabrication.labels import sheet_label
 from .model import Plan
 
 
 def _sheet_range(a, b):
-    return f"sheet {a}" if a == b else f"sheets {a}-{b}"
+    # the engraved ids, as on the sheets and in the manual
+    return f"sheet {sheet_label(a)}" if a == b else f"sheets {sheet_label(a)}-{sheet_label(b)}"
 
 
 def _fmt_min(minutes):
