@@ -65,3 +65,60 @@ def test_user_errors_are_clear(argv, words):
     assert r.returncode != 0
     assert words in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_plan_then_verify_round_trip(tmp_path):
+    plan = tmp_path / "ab.json"
+    r = run("plan", "--example", "four-layer-ab", "--json", str(plan))
+    assert r.returncode == 0, r.stderr
+    assert "3 casts" in r.stdout and "proven optimal" in r.stdout
+    assert "Add sheet S00" in r.stdout
+    r = run("verify", str(plan))
+    assert r.returncode == 0 and "valid" in r.stdout
+    # the all-A-first cast order: invalid, with the step and the reason
+    doc = json.loads(plan.read_text())
+    doc["steps"] = [{"op": "add_sheets", "to": 4}, {"op": "insert_prop", "element": "e2"},
+                    {"op": "insert_prop", "element": "e4"},
+                    {"op": "cast", "material": "resin_black", "elements": ["e0", "e1", "e3", "e5"]},
+                    {"op": "cure", "minutes": 240}, {"op": "demold"}]
+    doc.pop("summary")
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(doc))
+    r = run("verify", str(bad))
+    assert r.returncode == 1
+    assert "e2" in r.stderr and "Traceback" not in r.stderr
+    truncated = tmp_path / "cut.json"
+    truncated.write_text(plan.read_text()[:200])
+    r = run("verify", str(truncated))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+def test_plan_a_layered_instance_file():
+    from pathlib import Path
+    inst = Path(__file__).resolve().parents[2] / "resources" / "examples" / "figurine-layers.json"
+    r = run("plan", str(inst))
+    assert r.returncode == 0, r.stderr
+    assert "3 casts" in r.stdout
+
+
+def test_plan_mesh_parts_with_materials(tmp_path):
+    import numpy as np
+    # two stacked boxes as binary STL, the second overriding the first where they overlap
+    def box_stl(path, x0, y0, z0, x1, y1, z1):
+        v = np.array([[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (z0, z1)], float)
+        f = [(0, 2, 3), (0, 3, 1), (4, 5, 7), (4, 7, 6), (0, 1, 5), (0, 5, 4),
+             (2, 6, 7), (2, 7, 3), (0, 4, 6), (0, 6, 2), (1, 3, 7), (1, 7, 5)]
+        with open(path, "wb") as out:
+            out.write(b"\0" * 80 + np.uint32(len(f)).tobytes())
+            for t in f:
+                a, b, c = v[list(t)]
+                n = np.cross(b - a, c - a)
+                out.write(np.concatenate([n / np.linalg.norm(n), a, b, c]).astype("<f4").tobytes() + b"\0\0")
+    box_stl(tmp_path / "body.stl", 0, 0, 0, 30, 20, 12)
+    box_stl(tmp_path / "cap.stl", 0, 0, 6, 30, 20, 12)
+    out = tmp_path / "plan.json"
+    r = run("plan", f"{tmp_path / 'body.stl'}:resin_white", f"{tmp_path / 'cap.stl'}:silicone_red",
+            "--thickness", "3", "--json", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "4 layers of 3 mm" in r.stdout
+    assert run("verify", str(out)).returncode == 0
