@@ -17,18 +17,22 @@ can stay).
 Search: anytime depth-first branch and bound from the layer-by-layer
 baseline (always valid), branches ordered largest castable set first, cured
 sets memoised, branches that strand an element (the stack can no longer come
-down to any compartment it could be poured in) left out, bound = casts so far
-+ a per-material bound on the elements left (stacking chains m / m' / m,
-different top layers). Up to COMPLETE_UP_TO elements every castable set is a
-branch, so a finished search proves the cast count minimal; beyond, the
-branches are the largest castable sets per material and height. When the
-search does not finish, stretches of the best sequence are re-planned
-exactly (any shorter way between the same two cured sets keeps the rest
-valid); when it finds nothing at all, the method's group mode (a few layers
-at a time) is the fallback.
+down to any compartment it could be poured in, or to a capped element's
+layer) left out, bound = casts so far + a per-material bound on the elements
+left (stacking chains m / m' / m, different top layers). Up to
+COMPLETE_UP_TO elements every castable set is a branch, so a finished search
+proves the cast count minimal. Beyond, a greedy descent (the largest
+castable sets per material and height, near the lowest empty layer) runs a
+few dozen layers at a time, each chunk from everything below it cured, so a
+dead end or a slow chunk costs only that chunk (it goes layer by layer).
+Then stretches of the best sequence are re-planned exactly (any shorter way
+between the same two cured sets keeps the rest valid).
 
 Then casts at the same stack height whose compartments never touch are
 grouped under one cure, and the sheet and prop moves are written out.
+
+The clock starts at plan()'s entry: relations, search and step writing
+share the time limit, the search stopping early enough for the rest.
 """
 
 import time
@@ -44,6 +48,10 @@ COMPLETE_CAP = 400
 # over the whole instance, and it gets most of the time (it often finishes).
 COMPLETE_UP_TO = 150
 RISKY_LAST = True
+# Large instances: the first descent only looks this many layers above the
+# lowest empty one (casts rarely gain from reaching further, and the
+# candidates far above cost most of the time).
+DIVE_HORIZON = 16
 
 
 class _Timeout(Exception):
@@ -87,6 +95,9 @@ class Search:
         # where the search has to be complete)
         self.support_depth = None if complete else 4
         self.improved = False
+        # layers above the lowest empty one that casts may reach (None: all)
+        self.horizon = None
+        self._closed_cache = {}
 
     # ------------------------------------------------------------ bound
 
@@ -94,8 +105,9 @@ class Search:
         """Sum over materials of a bound on that material's casts: the
         longest chain of its blocks forced by stacking (an element can only
         be cast once everything it stands on is cured, so m under m' under m
-        needs two casts of m), or the number of different top layers of its
-        groups of empty elements, whichever is larger."""
+        needs two casts of m), or the number of different top layers its
+        casts are bound to (those of its groups of empty elements and of its
+        capped elements), whichever is larger."""
         rel = self.rel
         goal = rel.full if goal is None else goal
         rem = goal & ~S
@@ -129,6 +141,11 @@ class Search:
         # different casts
         for m in mats:
             tops = {rel.top_layer(c) for c in rel.components(rel.mat_mask[m] & rem)}
+            # so does a capped element (relations.py): its cast's stack is
+            # at most one above it, so that cast's top layer is its own
+            cap = rel.capped & rel.mat_mask[m] & rem
+            if cap:
+                tops.update(rel.layer[e] for e in bits(cap))
             j = idx[m]
             if len(tops) > best[j]:
                 best[j] = len(tops)
@@ -219,25 +236,92 @@ class Search:
     def _closed_sets(self, ready, cap):
         """Every non-empty down-closed subset of `ready` (stacking order),
         or None beyond `cap`."""
+        key = (ready, cap)
+        if key in self._closed_cache:
+            # they depend on `ready` alone: casting another material leaves
+            # a material's ready set as it was
+            return self._closed_cache[key]
+        if len(self._closed_cache) > 4096:
+            self._closed_cache.clear()      # bounded memory on long searches
+        out = self._closed_cache[key] = self._closed_sets_of(ready, cap)
+        return out
+
+    def _closed_sets_of(self, ready, cap):
         rel = self.rel
-        order = bits(ready)
-        out = []
-        down = rel.down
+        down, up = rel.down, rel.up
+        # the down-closed sets of parts not stacked on one another combine
+        # freely: count each stacking-connected part on its own, so that an
+        # oversized product is known before anything is enumerated
+        parts = []
+        left = ready
+        while left:
+            low = left & -left
+            comp = frontier = low
+            while frontier:
+                f = frontier & -frontier
+                frontier ^= f
+                i = f.bit_length() - 1
+                nb = (down[i] | up[i]) & ready & ~comp
+                comp |= nb
+                frontier |= nb
+            parts.append(comp)
+            left &= ~comp
+        per = []
+        total = 1
+        for comp in parts:
+            order = bits(comp)
+            if self._count_closed(comp, order, cap + 2) > cap + 1:
+                return None
+            sets = []           # every down-closed subset of comp, the empty one included
 
-        def rec(i, X):
-            if len(out) > cap:
-                return
-            if i == len(order):
-                if X:
-                    out.append(X)
-                return
-            e = order[i]
-            rec(i + 1, X)
-            if not (down[e] & ready & ~X):
-                rec(i + 1, X | (1 << e))
+            def rec(i, X):
+                if len(sets) > cap + 1:
+                    return
+                if i == len(order):
+                    sets.append(X)
+                    return
+                e = order[i]
+                rec(i + 1, X)
+                if not (down[e] & comp & ~X):
+                    rec(i + 1, X | (1 << e))
 
-        rec(0, 0)
-        return None if len(out) > cap else out
+            rec(0, 0)
+            total *= len(sets)
+            if len(sets) > cap + 1 or total - 1 > cap:
+                return None
+            per.append(sets)
+        out = [0]
+        for sets in per:
+            out = [a | b for a in out for b in sets]
+        return [X for X in out if X]
+
+    def _count_closed(self, comp, order, limit):
+        """How many down-closed subsets `comp` has (the empty one included),
+        counted up to `limit`. Whether an element may join depends only on
+        the elements of its own and the layer below, so the count of the
+        rest is remembered per (position, those elements chosen)."""
+        rel = self.rel
+        down, layer, below = rel.down, rel.layer, rel.below
+        memo = {}
+        n = len(order)
+
+        def count(i, X):
+            if i == n:
+                return 1
+            k = layer[order[i]]
+            key = (i, X & ~below[k - 1] if k > 0 else X)
+            r = memo.get(key)
+            if r is None:
+                e = order[i]
+                r = count(i + 1, X)
+                if r < limit and not (down[e] & comp & ~X):
+                    r += count(i + 1, X | (1 << e))
+                if r > limit:
+                    r = limit
+                memo[key] = r
+            return r
+
+        return count(0, 0)
 
     def _ready(self, S, m, allowed):
         """Empty elements of m whose stacked-below elements are cured or
@@ -255,7 +339,14 @@ class Search:
         (S itself is not stranded)."""
         rel = self.rel
         goal = allowed if goal is None else goal
+        if self.horizon is not None:
+            # only elements within `horizon` layers of the lowest empty one
+            rest = goal & ~S
+            if rest:
+                low = rel.layer[(rest & -rest).bit_length() - 1]
+                allowed &= rel.below[min(rel.n_layers, low + self.horizon)]
         found = {}
+        partial = []        # (material, ready) whose branches are the heuristic ones
         for m in rel.materials:
             ready = self._ready(S, m, allowed)
             if not ready:
@@ -271,14 +362,29 @@ class Search:
                     if ph:
                         found[X] = ph
             else:
+                partial.append((m, ready))
                 for ph in self._heuristic(S, hminS, m, ready):
                     found.setdefault(ph.X, ph)
-        out = []
-        for p in found.values():
-            # the stack rising strands anything; else only X's material splits
-            mats = None if p.hmin > hminS else (p.material,)
-            if not self.stranded(S | p.X, p.hmin, goal, mats):
-                out.append(p)
+
+        def keep(cands):
+            out = []
+            for p in cands:
+                # the stack rising strands anything; else only X's material splits
+                mats = None if p.hmin > hminS else (p.material,)
+                if not self.stranded(S | p.X, p.hmin, goal, mats):
+                    out.append(p)
+            return out
+
+        out = keep(found.values())
+        if not out and partial:
+            # every large set leads into a dead end: try every cut height
+            # (down to one layer at a time) before giving the state up
+            more = {}
+            for m, ready in partial:
+                for ph in self._heuristic(S, hminS, m, ready, per_group=rel.n_layers + 1):
+                    if ph.X not in found:
+                        more.setdefault(ph.X, ph)
+            out = keep(more.values())
         # casts that lift the lowest reachable stack above the lowest empty
         # layer go last: they are what leads into dead ends
         def risky(p):
@@ -339,11 +445,15 @@ class Search:
     def stranded(self, S, hmin, goal, materials=None):
         """Some empty element can never be cast: the stack can no longer
         come down to the top of any compartment it could be poured in
-        (a same-material group of empty elements reaching up far enough)."""
+        (a same-material group of empty elements reaching up far enough),
+        or a capped element (relations.py) lies too low."""
         if hmin <= 1:
             return False
         rel = self.rel
         need = rel.below[hmin - 1]     # tops below layer hmin-1 are too low
+        # a capped element has to be cast at a stack height <= its layer + 1
+        if rel.capped & need & goal & ~S:
+            return True
         for m in (rel.materials if materials is None else materials):
             E = rel.mat_mask[m] & goal & ~S
             low = E & need
@@ -456,36 +566,48 @@ def layer_by_layer(rel, S, lo, hi):
     return out
 
 
-def window_size(rel):
-    """Layers per window: about 16 elements each, so each window is
-    searched with every castable set as a branch."""
+def chunk_size(rel):
+    """Layers per chunk of the greedy descent: about 100 elements."""
     per_layer = max(1.0, rel.n / max(1, rel.n_layers))
-    return max(2, min(rel.n_layers, int(round(16.0 / per_layer))))
+    return max(4, min(rel.n_layers, int(round(100.0 / per_layer))))
 
 
-def windows(rel, deadline, size, progress=_progress.NULL):
-    """The method's group mode: plan `size` layers at a time, everything
-    below already cured, each window searched on its own (its share of
-    the time left). Returns (phases, states explored)."""
+def chunked_dive(rel, deadline, size, progress=_progress.NULL):
+    """A greedy descent (largest castable sets first, DIVE_HORIZON) over
+    `size` layers at a time, each chunk started from everything below it
+    cured: a dead end or a slow chunk costs only that chunk, which then
+    goes layer by layer. Returns (phases, states, chunks that went layer
+    by layer, cancelled)."""
     out = []
     S = 0
     k = 0
     states = 0
+    fell = 0
+    cancelled = False
     while k < rel.n_layers:
         hi = min(rel.n_layers, k + size)
         goal = rel.below[hi]
         now = time.perf_counter()
         left = max(1, -(-(rel.n_layers - k) // size))
-        share = now + max(0.0, deadline - now) / left
-        s = Search(rel, share, progress, complete=True)
-        inc = layer_by_layer(rel, S, k, hi)
-        s.run(S0=S, goal=goal, allowed=goal, incumbent=inc)
-        states += s.states
-        out.extend(s.best)
-        for ph in s.best:
+        # a chunk may use twice its share: most take far less
+        share = min(deadline, now + 2.0 * max(0.0, deadline - now) / left)
+        got = None
+        if not cancelled and now < deadline:
+            s = Search(rel, share, progress, complete=False)
+            s.horizon = DIVE_HORIZON
+            s.soft = 0.0
+            s.run(S0=S, goal=goal, allowed=goal)
+            states += s.states
+            cancelled = s.cancelled
+            got = s.best
+        if got is None:
+            got = layer_by_layer(rel, S, k, hi)
+            fell += 1
+        out.extend(got)
+        for ph in got:
             S |= ph.X
         k = hi
-    return out, states
+    return out, states, fell, cancelled
 
 
 def improve(rel, phases, deadline, progress=_progress.NULL, seed=0, segment=8, sub_time=0.25):
@@ -734,57 +856,69 @@ def build_steps(rel, groups):
 
 # ---------------------------------------------------------------- entry
 
+def _write_reserve(rel, T):
+    """Time kept back for grouping the cures and writing the steps: about
+    linear in the element count (the step builder's geometric queries
+    are mostly new ones: up to ~5 ms per hundred elements on a busy
+    machine)."""
+    return min(0.15 * T, 0.01 + 8e-5 * rel.n)
+
+
 def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0):
     """-> model.Plan: the fewest-cast buildup found within `time_limit`
-    seconds (proven minimal when summary.optimal), never "no plan"."""
+    seconds (proven minimal when summary.optimal), never "no plan".
+    The clock starts here: building the relations, the search and writing
+    the steps all come out of the same budget."""
     t0 = time.perf_counter()
+    T = max(0.0, float(time_limit))
+    end = t0 + T
     progress.stage("planning")
     rel = Relations(instance)
-    # the search stops a little early: grouping the cures and writing the
-    # steps must fit in the time limit too
-    deadline = t0 + 0.92 * max(0.0, float(time_limit))
-    end = t0 + max(0.0, float(time_limit))
-    base = baseline(rel)
+    # the search stops early enough for grouping the cures and writing the steps
+    deadline = end - _write_reserve(rel, T)
     lb0 = Search(rel, deadline).lower_bound(0)
     note = ""
     fallback = False
     optimal = False
     states = 0
+    complete = rel.n <= COMPLETE_UP_TO
+    cancelled = False
 
-    best = base
-    T = float(time_limit)
-    if rel.n and len(base) > lb0:
-        # the whole instance first: proves the optimum on small and medium
-        # instances, gives a good plan quickly on large ones
-        complete = rel.n <= COMPLETE_UP_TO
-        s = Search(rel, t0 + (0.7 if complete else 0.8) * T, progress, complete=complete)
-        if not complete:
-            # large: a first plan, then the time goes to re-planning stretches
-            s.soft = t0 + 0.35 * T
-        finished = s.run(incumbent=base)
-        states += s.states
-        found = s.best_casts < len(base)
-        if found:
-            best = s.best
-        optimal = finished and s.exhaustive
-        if not found and not finished and not s.cancelled and time.perf_counter() < deadline:
-            # the method's group mode: a few layers at a time
-            size = window_size(rel)
-            now = time.perf_counter()
-            w, st = windows(rel, now + 0.5 * (deadline - now), size, progress)
-            states += st
-            fallback = True
-            if len(w) < len(best):
-                best = w
-                note = (f"the search over the whole instance found no plan better than layer by "
-                        f"layer in time; planned {size} layers at a time")
-            else:
+    def left():
+        return deadline - time.perf_counter()
+
+    if complete or not rel.n:
+        base = baseline(rel)
+        best = base
+    else:
+        base = None
+        best = None
+    if rel.n and (best is None or len(best) > lb0):
+        if complete:
+            # the whole instance first: proves the optimum on small and
+            # medium instances
+            s = Search(rel, time.perf_counter() + 0.75 * max(0.0, left()), progress, complete=True)
+            finished = s.run(incumbent=base)
+            states += s.states
+            cancelled = s.cancelled
+            if s.best_casts < len(base):
+                best = s.best
+            elif not finished:
+                fallback = True
                 note = "layer-by-layer plan: the search found nothing better in time"
-        elif not finished and not found:
-            fallback = True
-            note = "layer-by-layer plan: the search found nothing better in time"
-        if (not optimal and not s.cancelled and len(best) > lb0
-                and time.perf_counter() < deadline):
+            optimal = finished and s.exhaustive
+        else:
+            # large: a greedy descent a few dozen layers at a time (always
+            # completes, a chunk out of time goes layer by layer), then the
+            # time goes to re-planning stretches of it exactly
+            size = chunk_size(rel)
+            best, st, fell, cancelled = chunked_dive(
+                rel, time.perf_counter() + 0.6 * max(0.0, left()), size, progress)
+            states += st
+            if fell:
+                fallback = True
+                note = f"{fell} of {-(-rel.n_layers // size)} stretches of {size} layers planned layer by layer"
+        if not optimal and not cancelled and len(best) > lb0 and left() > 0:
             # then re-plan stretches of the best sequence until the time is up
             better, st = improve(rel, best, deadline, progress, seed=seed)
             states += st
@@ -792,7 +926,7 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0):
                 best = better
                 if fallback:
                     note += "; then stretches of casts were re-planned one at a time"
-            if time.perf_counter() < deadline and len(best) > lb0 and rel.n <= COMPLETE_UP_TO:
+            if left() > 0 and len(best) > lb0:
                 # time left: the whole instance again, now with a tighter bound
                 s2 = Search(rel, deadline, progress, complete=True)
                 finished = s2.run(incumbent=best)
@@ -807,6 +941,8 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0):
     except RuntimeError as exc:
         # a sheet or prop move the phases promised but the step builder could
         # not realise: keep the always-valid layer-by-layer plan instead
+        if base is None:
+            base = baseline(rel)
         best, fallback, optimal = base, True, False
         note = f"layer-by-layer plan (internal: {exc})"
         steps = build_steps(rel, group_cures(rel, base, end))

@@ -17,7 +17,10 @@ Relations (mold-model.md):
   that covers part of it: a prop in e can only be handled while H <= blocker;
   found lazily, only as far up as asked);
 - above(e): elements of higher layers overlapping P_e (material left standing
-  on a prop, or on an empty compartment).
+  on a prop, or on an empty compartment);
+- capped: elements e carrying an element of another material that rests on
+  e alone (no sheet, no other element under it): e's cast has to come
+  before that layer is placed, i.e. at a stack height <= layer(e) + 1.
 """
 
 import numpy as np
@@ -51,7 +54,13 @@ class Relations:
         self.layer = [e.layer for e in els]
         self.material = [e.material for e in els]
         self.polys = np.array([e.polygon for e in els], dtype=object)
-        self.area = [float(a) for a in shapely.area(self.polys)] if n else []
+        if n and shapely.get_precision(self.polys).any():
+            # sliced sections carry a fixed precision grid, and GEOS overlays
+            # on such geometries snap-round (several times slower): work on
+            # floating-precision copies, as the verifier does
+            self.polys = np.asarray(shapely.set_precision(self.polys, 0.0), dtype=object)
+        self._area = np.asarray(shapely.area(self.polys), dtype=float) if n else np.zeros(0)
+        self.area = [float(a) for a in self._area]
         self.materials = sorted(set(self.material))
         self.mat_mask = {m: 0 for m in self.materials}
         for i, m in enumerate(self.material):
@@ -73,6 +82,7 @@ class Relations:
         self._touching()
         self._stacked()
         self._sheet_relations()
+        self._capped()
         self._tree = STRtree(self.polys) if n else None
         self._above = [None] * n
         self._pair = {}
@@ -106,7 +116,12 @@ class Relations:
                 near = shapely.length(shapely.intersection(
                     ba[weak], shapely.buffer(bb[weak], tol, quad_segs=4))) - 2 * tol
                 shared[weak] = np.maximum(shared[weak], near)
-            over = shapely.area(shapely.intersection(polys[a], polys[b]))
+            # elements of a layer partition its cavity: an overlap (bad input)
+            # matters only where the boundaries do not already touch
+            over = np.zeros(len(a))
+            weak = np.nonzero(shared <= eps)[0]
+            if len(weak):
+                over[weak] = shapely.area(shapely.intersection(polys[a[weak]], polys[b[weak]]))
             for ia, ib, s, o in zip(a, b, shared, over):
                 if s > eps or o > self.eps_area:
                     i, j = idx[ia], idx[ib]
@@ -126,7 +141,17 @@ class Relations:
             a, b = tree.query(self.polys[lo], predicate="intersects")
             if not len(a):
                 continue
-            areas = shapely.area(shapely.intersection(self.polys[lo][a], self.polys[hi][b]))
+            pa, pb = self.polys[lo][a], self.polys[hi][b]
+            # where one covers the other the overlap is the smaller one's
+            # area: a cheap predicate spares most intersections (columns)
+            areas = np.empty(len(a))
+            ab = shapely.covers(pa, pb)
+            areas[ab] = self._area[hi][b[ab]]
+            ba = ~ab & shapely.covers(pb, pa)
+            areas[ba] = self._area[lo][a[ba]]
+            rest = ~(ab | ba)
+            if rest.any():
+                areas[rest] = shapely.area(shapely.intersection(pa[rest], pb[rest]))
             for ia, ib, ar in zip(a, b, areas):
                 if ar > self.eps_area:
                     i, j = lo[ia], hi[ib]
@@ -186,6 +211,19 @@ class Relations:
         # the planner only asks how far up a prop can be reached
         self._blk = [None] * n
         self._clear = [self.layer[i] + 1 for i in range(n)]
+
+    def _capped(self):
+        # capped: e carries an element u of another material that rests on
+        # nothing but e (no sheet under it, no other element). u can only be
+        # cast after e, and while e is cast u must be a prop standing on e,
+        # which cannot hold it: e can only be cast before u's layer is placed.
+        self.capped = 0
+        for j in range(self.n):
+            d = self.down[j]
+            if d and not (d & (d - 1)) and not self.sheet_support[j]:
+                e = d.bit_length() - 1
+                if self.material[e] != self.material[j]:
+                    self.capped |= 1 << e
 
     # ---------------------------------------------------------- queries
 

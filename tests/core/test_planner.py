@@ -232,7 +232,9 @@ def test_tiny_instances_match_brute_force(inst):
     assume(n_elements(inst) <= 6)
     p = planner.plan(inst, time_limit=5.0)
     assert p.summary["optimal"] is True
-    assert p.summary["casts"] == exhaustive.min_casts(inst)
+    opt = exhaustive.min_casts(inst)
+    assert p.summary["casts"] == opt
+    assert p.summary["lower_bound_casts"] <= opt
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -300,7 +302,9 @@ def test_small_instances_match_brute_force_sweep():
     for inst in _seeded_instances(12, 7, 9):
         p = planner.plan(inst, time_limit=5.0)
         assert p.summary["optimal"] is True
-        assert p.summary["casts"] == exhaustive.min_casts(inst)
+        opt = exhaustive.min_casts(inst)
+        assert p.summary["casts"] == opt
+        assert p.summary["lower_bound_casts"] <= opt
         check_valid(p)
 
 
@@ -332,3 +336,171 @@ def test_relations_match_their_definitions():
                 assert bool(rel.up[i] >> j & 1) == stacked
                 if rel.layer[j] > k:
                     assert bool(rel.above(i, 1 << j)) == over
+            # capped: some element of another material in layer k+1 rests on
+            # i alone (no sheet under it, nothing else of layer k overlapping)
+            on_i_alone = [j for j in range(rel.n) if rel.layer[j] == k + 1
+                          and rel.material[j] != rel.material[i]
+                          and P.intersection(rel.polys[j]).area > rel.eps_area
+                          and rel.polys[j].difference(rel.cavities[k]).area <= rel.eps_area
+                          and not any(rel.layer[g] == k and g != i
+                                      and rel.polys[g].intersection(rel.polys[j]).area > rel.eps_area
+                                      for g in range(rel.n))]
+            assert bool(rel.capped >> i & 1) == bool(on_i_alone)
+
+
+# ---------------------------------------------------------------- scale and bounds
+
+def _capped_instance():
+    # layer 0: a0 | a1 side by side; layer 1: b exactly on a0 (nothing else
+    # under it), a2 on a1. b can only be propped on a cured a0, so a0 is
+    # cast before layer 1 is placed: material a needs two casts although
+    # all of it is one connected group
+    A, B = instances.A, instances.B
+    return instances.from_boxes([[(A, 0, 0, 10, 10), (A, 10, 0, 20, 10)],
+                                 [(B, 0, 0, 10, 10), (A, 10, 0, 20, 10)]])
+
+
+def test_capped_element_tightens_the_bound():
+    inst = _capped_instance()
+    rel = Relations(inst)
+    assert rel.capped == 1 << rel.index["e0"]
+    assert planner.Search(rel, float("inf")).lower_bound(0) == 3
+    p = planner.plan(inst)
+    check_valid(p)
+    assert p.summary["casts"] == 3 == exhaustive.min_casts(inst)
+    assert p.summary["optimal"] is True and p.summary["gap"] == 0
+
+
+def test_capped_element_strands_once_covered():
+    # the capped instance and, on sheet 1, a separate piece c of layer 2:
+    # once c is cured the stack cannot come down below 2, so a0 could only
+    # be cast with b propped on an empty a0. Its group of material a still
+    # reaches layer 1, so only the capped rule sees the dead end
+    A, B = instances.A, instances.B
+    inst = instances.from_boxes([[(A, 0, 0, 10, 10), (A, 10, 0, 20, 10)],
+                                 [(B, 0, 0, 10, 10), (A, 10, 0, 20, 10)],
+                                 [(A, 25, 0, 35, 10)]])
+    rel = Relations(inst)
+    s = planner.Search(rel, float("inf"))
+    c = 1 << rel.index["e4"]
+    assert rel.hb[rel.index["e4"]] == 2
+    assert s.stranded(c, 2, rel.full)
+    assert not s.stranded(0, 0, rel.full)
+    ph = s.phase(0, c, 0, A)[0]
+    assert ph is not None and ph.hmin == 2
+    assert all(not (m.X & c) for m in s.moves(0, 0, rel.full, None))
+    p = planner.plan(inst)
+    check_valid(p)
+    assert p.summary["casts"] == exhaustive.min_casts(inst) == p.summary["lower_bound_casts"]
+    # c is cast after a0
+    order = [st_["elements"] for st_ in p.steps if st_["op"] == "cast"]
+    assert next(i for i, x in enumerate(order) if "e0" in x) < next(i for i, x in enumerate(order) if "e4" in x)
+
+
+def _closed_naive(rel, ready):
+    idx = bits(ready)
+    out = []
+    for pick in range(1, 1 << len(idx)):
+        X = 0
+        for j, e in enumerate(idx):
+            if pick >> j & 1:
+                X |= 1 << e
+        if all(not (rel.down[e] & ready & ~X) for e in bits(X)):
+            out.append(X)
+    return sorted(out)
+
+
+def test_closed_sets_match_enumeration():
+    tried = 0
+    for seed in range(30):
+        inst = random_instances.random_instance(seed=seed, layers=4, grid=(2, 3), materials=2, coherence=0.8)
+        rel = Relations(inst)
+        s = planner.Search(rel, float("inf"))
+        for m in rel.materials:
+            ready = s._ready(0, m, rel.full)
+            if not ready or _popcount(ready) > 12:
+                continue
+            want = _closed_naive(rel, ready)
+            assert sorted(s._closed_sets(ready, 10 ** 6)) == want
+            # the cap: None exactly when there are more sets than it allows
+            for cap in (len(want) - 1, len(want)):
+                got = s._closed_sets(ready, cap)
+                assert (got is None) == (len(want) > cap)
+            tried += 1
+    assert tried > 10
+
+
+def _popcount(x):
+    return bin(x).count("1")
+
+
+def _covers_once(rel, phases):
+    seen = 0
+    for ph in phases:
+        assert not (seen & ph.X)
+        seen |= ph.X
+    assert seen == rel.full
+
+
+def test_chunked_dive_is_valid():
+    inst = random_instances.sized(2, 30, 3, 4)
+    rel = Relations(inst)
+    phases, states, fell, cancelled = planner.chunked_dive(rel, float("inf"), 7)
+    assert fell == 0 and not cancelled and states > 0
+    _covers_once(rel, phases)
+    assert len(phases) < len(planner.baseline(rel))
+    steps = planner.build_steps(rel, planner.group_cures(rel, phases))
+    check_valid(Plan(inst, steps, {}))
+    # out of time from the start: every chunk goes layer by layer, still valid
+    phases, _, fell, _ = planner.chunked_dive(rel, 0.0, 7)
+    assert fell == 5
+    _covers_once(rel, phases)
+    check_valid(Plan(inst, planner.build_steps(rel, planner.group_cures(rel, phases)), {}))
+
+
+def test_large_instance_plan():
+    # beyond COMPLETE_UP_TO: the chunked descent, then stretches re-planned
+    inst = random_instances.sized(1, 40, 4, 4)
+    assert n_elements(inst) > planner.COMPLETE_UP_TO
+    p = planner.plan(inst, time_limit=0.5)
+    check_valid(p)
+    s = p.summary
+    rel = Relations(inst)
+    assert s["lower_bound_casts"] <= s["casts"] < len(planner.baseline(rel))
+    assert s["gap"] == s["casts"] - s["lower_bound_casts"]
+
+
+def test_no_time_still_gives_a_plan():
+    for inst in (random_instances.sized(4, 12, 3, 4), random_instances.sized(1, 40, 4, 4)):
+        p = planner.plan(inst, time_limit=0.0)
+        check_valid(p)
+        assert p.summary["casts"] >= p.summary["lower_bound_casts"]
+
+
+def test_relations_on_gridded_sections():
+    # sliced sections carry a fixed precision grid: the relations are the
+    # same as on the plain geometry, and the plan is too
+    import shapely
+    from StackMold.core.model import Element, Layer, Instance
+    inst = random_instances.random_instance(seed=7, layers=6, grid=(3, 3), materials=3)
+    grid = Instance(inst.sheet_thickness, inst.outline, inst.materials, [
+        Layer(l.index, l.z0, l.z1, [Element(e.id, e.layer, e.material, shapely.set_precision(e.polygon, 1e-6))
+                                    for e in l.elements]) for l in inst.layers])
+    a, b = Relations(inst), Relations(grid)
+    assert shapely.get_precision(b.polys).max() == 0.0
+    for name in ("touch", "up", "down", "hb", "sheet_support", "capped"):
+        assert getattr(a, name) == getattr(b, name)
+    pa, pb = planner.plan(inst), planner.plan(grid)
+    assert pa.steps == pb.steps
+    check_valid(pb)
+
+
+def test_cancel_large_instance_returns_a_valid_plan():
+    class Stop(progress.Progress):
+        def report(self, done, message=""):
+            return False
+
+    inst = random_instances.sized(1, 40, 4, 4)
+    p = planner.plan(inst, time_limit=5, progress=Stop())
+    check_valid(p)
+    assert p.summary["casts"] >= p.summary["lower_bound_casts"]
