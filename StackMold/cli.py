@@ -47,8 +47,9 @@ def _add_model_options(p):
                    help="repair meshes (merge vertices, fix winding, close small holes) and report what changed")
     p.add_argument("--brush", action="append", default=[], metavar="PART:FACES:MATERIAL[:DEPTH[:MODE]]",
                    help="paint MATERIAL onto faces of part number PART (0-based). FACES: indices 3,5-9; "
-                        "'z>40' / 'z<10' (centroid above/below a height); top:15 / bottom:15 (the top or "
-                        "bottom 15%% of the part's height); normal:+z:30 (normal within 30 degrees of +z); "
+                        "'z>40' / 'z<10' (centroid above/below a height; quote them in a shell); "
+                        "top:15 / bottom:15 (the top or bottom 15%% of the part's height); "
+                        "normal:+z:30 (normal within 30 degrees of +z); "
                         "near:X,Y,Z:R (within R of a point). Heights and points are in mm in the mold frame: "
                         "cast direction up, the model's lowest point at z = 0. DEPTH in mm (default 2), "
                         "MODE depth|chord (default depth)")
@@ -98,18 +99,6 @@ def _library(args):
     if getattr(args, "materials", None):
         lib.load_file(args.materials)
     return lib
-
-
-def _parse_faces(text):
-    out = []
-    for tok in text.split(","):
-        tok = tok.strip()
-        if "-" in tok:
-            a, b = tok.split("-", 1)
-            out.extend(range(int(a), int(b) + 1))
-        elif tok:
-            out.append(int(tok))
-    return out
 
 
 def _brushes(args, nparts):

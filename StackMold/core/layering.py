@@ -13,6 +13,11 @@ region of part i is its section minus the sections of all parts j > i.
 All polygon operations run on a 1e-6 mm grid, so the elements of a layer
 share exact edges and partition the cavity.
 
+Brushes name faces (B-rep) or triangles (mesh) by index, or by a selector
+(brushes.Selector: heights, caps, normals, patches) that is resolved here,
+after the model is turned to the cast direction, with the lowest point of
+all parts at z = 0.
+
 n = ceil((height + offset) / t) layers are cut; a first or last layer whose
 mid-plane misses the model (a tip thinner than half a sheet) is dropped,
 with a warning, and the grid moves with it.
@@ -27,6 +32,7 @@ import shapely
 from shapely.geometry import MultiPolygon, Polygon, box
 
 from . import components as component_library
+from . import brushes as selectors
 from . import meshio, slicer
 from .errors import InputError, MeshError, ParameterError
 from .materials import MaterialLibrary
@@ -358,6 +364,27 @@ def _check_brushes(models, brushes, lib):
                                  f"it has {n} {what}, numbered from 0")
 
 
+def _resolve_brushes(placed, brushes, base_z):
+    """Brushes whose faces are selectors (brushes.Selector: heights, caps,
+    normals, patches) -> brushes with face index lists, resolved in the
+    mold frame with the lowest point of all parts at z = 0."""
+    out, notes = [], []
+    for b in brushes:
+        if not isinstance(b.faces, selectors.Selector) or b.faces.kind == "index":
+            out.append(b if not isinstance(b.faces, selectors.Selector) else replace(b, faces=list(b.faces)))
+            continue
+        m = placed[b.part]
+        faces = selectors.resolve(b.faces, m, base_z)
+        what = "triangles" if m.kind == "mesh" else "faces"
+        if len(faces) == 0:
+            raise ParameterError(f"brush '{b.faces.text}' picks no {what} of part '{m.name}'",
+                                 "widen it (a larger percentage, angle or radius, another height); "
+                                 "heights are in mm above the model's lowest point, along the cast direction")
+        notes.append(f"brush '{b.faces.text}' ({b.material}) paints {len(faces)} {what} of part '{m.name}'")
+        out.append(replace(b, faces=faces.tolist()))
+    return out, notes
+
+
 # ------------------------------------------------------------------ instance
 
 def make_instance(models, brushes=(), components=(), options=None, progress=NULL,
@@ -372,7 +399,10 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     lib = _library(options)
     for m in models:
         lib[m.material]
-    _check_brushes(models, brushes, lib)
+    for b in brushes:
+        if not 0 <= b.part < len(models):
+            raise ParameterError(f"brush on part {b.part}, but there are {len(models)} parts",
+                                 f"number parts from 0 to {len(models) - 1}")
     wax = dissolvable or getattr(options, "dissolvable", None) or DEFAULT_DISSOLVABLE
     if not lib[wax].dissolvable:
         raise ParameterError(f"material '{wax}' is not dissolvable",
@@ -380,13 +410,21 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     t = float(options.sheet_thickness)
     R = mold_rotation(options)
     placed, lo, hi = _place(models, R)
+    brushes, brush_notes = _resolve_brushes(placed, brushes, float(lo[2]))
+    _check_brushes(models, brushes, lib)
     height = float(hi[2] - lo[2])
     if not height > 0:
         raise InputError("the model is flat (no height along the cast direction)",
                          "check the cast direction, or give a solid model")
     if t > height + 1e-9:
-        raise ParameterError(f"sheet thickness {t:g} mm is larger than the model ({height:.4g} mm tall)",
-                             f"use at most {height:.4g} mm (e.g. {max(height / 10, 0.1):.3g} mm)")
+        fix = f"use at most {height:.4g} mm (e.g. {max(height / 10, 0.1):.3g} mm)"
+        if height < 10.0:
+            # Mesh files carry no units: a model this small is mostly in metres or inches.
+            k = 100.0 / height
+            k = float(f"{k:.2g}")
+            fix = (f"the model is probably not in millimetres: scale it, e.g. --scale {k:g} "
+                   f"(Options.scale) for about {height * k:.0f} mm, or " + fix)
+        raise ParameterError(f"sheet thickness {t:g} mm is larger than the model ({height:.4g} mm tall)", fix)
     offset = float(options.layer_offset)
     n = int(math.ceil((height + offset) / t - 1e-9))
     if n > MAX_LAYERS and not force:
@@ -399,6 +437,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     warnings = []
     for m in placed:
         warnings += m.notes
+    warnings += brush_notes
     progress.stage("slicing", total=len(placed))
     want_faces = any(m.kind == "brep" for m in placed)
     sections, mesh_secs = [], []
@@ -409,7 +448,13 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
         if progress.report(i + 1, m.name) is False:
             raise Cancelled()
 
-    _, all_regions, exact = _regions(placed, sections, brushes, mesh_secs, zmids, options)
+    used = set()
+    _, all_regions, exact = _regions(placed, sections, brushes, mesh_secs, zmids, options, used)
+    for i, b in enumerate(brushes):
+        if i not in used:
+            warnings.append(f"a brush of {b.material} on part '{placed[b.part].name}' paints nothing: no layer's "
+                            f"mid-plane crosses its faces (flat faces lie between the planes, or the faces are "
+                            f"covered by a later part or brush); pick faces that run across layers")
     objects = [_union([g for _, g in regs]) for regs in all_regions]
     # A tip that ends below its layer's mid-plane leaves that layer empty:
     # such end layers are dropped (the grid moves with them).
@@ -492,7 +537,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
                    comp_specs, warnings)
 
 
-def _regions(placed, sections, brushes, mesh_secs, zmids, options):
+def _regions(placed, sections, brushes, mesh_secs, zmids, options, used=None):
     """Per layer: [(material, MultiPolygon)] with later parts and brushes
     overriding; and per layer the exact faces per material for BREP."""
     n = len(zmids)
@@ -512,13 +557,15 @@ def _regions(placed, sections, brushes, mesh_secs, zmids, options):
             if region.is_empty:
                 continue
             painted = []
-            for b in brushes:
+            for bi, b in enumerate(brushes):
                 if b.part != i:
                     continue
                 br = _brush_region(m, b, k, zmids[k], polys[i], mesh_secs[i], options)
                 br = _inter(br, region)
                 if br.is_empty:
                     continue
+                if used is not None:
+                    used.add(bi)
                 # A later brush overrides an earlier one where they overlap.
                 painted = [(mat, _diff(g, br)) for mat, g in painted] + [(b.material, br)]
             rest = region

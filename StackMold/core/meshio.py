@@ -512,11 +512,32 @@ def _degenerate(V, F):
 
 
 def _labels(pairs_a, pairs_b, n):
-    """Connected-component labels of n nodes joined by (a, b) pairs: min-label
-    propagation with pointer jumping (vectorised)."""
+    """Connected-component labels of n nodes joined by (a, b) pairs: the
+    smallest node of each component."""
     lab = np.arange(n)
     if len(pairs_a) == 0:
         return lab
+    try:
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+    except ImportError:
+        return _labels_numpy(pairs_a, pairs_b, n)
+    g = coo_matrix((np.ones(len(pairs_a), dtype=np.int8), (pairs_a, pairs_b)), shape=(n, n)).tocsr()
+    ncomp, comp = connected_components(g, directed=False)
+    if ncomp == 1:
+        return np.zeros(n, dtype=np.int64)
+    # Label each component by its smallest node, as the numpy version does.
+    # The first node of each component in node order is its smallest.
+    uniq, first = np.unique(comp, return_index=True)
+    smallest = np.empty(len(uniq), dtype=np.int64)
+    smallest[uniq] = first
+    return smallest[comp]
+
+
+def _labels_numpy(pairs_a, pairs_b, n):
+    """Min-label propagation with pointer jumping (vectorised); used when
+    scipy is missing."""
+    lab = np.arange(n)
     while True:
         m = np.minimum(lab[pairs_a], lab[pairs_b])
         new = lab.copy()
@@ -536,6 +557,8 @@ def _labels(pairs_a, pairs_b, n):
 def _face_components(F, nv):
     lab = _labels(np.concatenate([F[:, 0], F[:, 1]]), np.concatenate([F[:, 1], F[:, 2]]), nv)
     fl = lab[F[:, 0]]
+    if len(fl) == 0 or not fl.any():
+        return np.zeros(len(fl), dtype=np.int64)     # one body (label 0 = vertex 0's)
     _, first, inv = np.unique(fl, return_index=True, return_inverse=True)
     rank = np.argsort(np.argsort(first))   # number bodies in order of first triangle
     return rank[inv]
@@ -594,16 +617,25 @@ def self_intersections(mesh, max_pairs=MAX_INTERSECTION_PAIRS):
         sel = np.linspace(0, total - 1, max_pairs).astype(np.int64)
         first, step = first[sel], step[sel]
         checked = f"{max_pairs} of {total} candidate pairs"
-    a = tri[first]
-    b = tri[first + 1 + step]
-    pa = np.unique(np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1), axis=0)
-    pa = pa[pa[:, 0] != pa[:, 1]]
-    # Box overlap, then drop neighbours (sharing a vertex).
-    ok = ((lo[pa[:, 0]] <= hi[pa[:, 1]]) & (lo[pa[:, 1]] <= hi[pa[:, 0]])).all(axis=1)
-    pa = pa[ok]
-    fa, fb = F[pa[:, 0]], F[pa[:, 1]]
-    share = (fa[:, :, None] == fb[:, None, :]).any(axis=(1, 2))
-    pa = pa[~share]
+    # Box overlap and no shared vertex first (cheap, and most pairs go),
+    # in blocks so the temporaries stay small; then one copy of each pair
+    # (a pair can meet in several cells), keyed as one integer: far faster
+    # than unique rows.
+    nf = np.int64(len(F))
+    keys = []
+    block = 1 << 18
+    for s0 in range(0, len(first), block):
+        fi, st = first[s0:s0 + block], step[s0:s0 + block]
+        a = tri[fi]
+        b = tri[fi + 1 + st]
+        ok = (a != b) & ((lo[a] <= hi[b]) & (lo[b] <= hi[a])).all(axis=1)
+        a, b = a[ok], b[ok]
+        fa, fb = F[a], F[b]
+        share = (fa[:, :, None] == fb[:, None, :]).any(axis=(1, 2))
+        a, b = a[~share], b[~share]
+        keys.append(np.minimum(a, b) * nf + np.maximum(a, b))
+    key = np.unique(np.concatenate(keys)) if keys else np.zeros(0, np.int64)
+    pa = np.stack([key // nf, key % nf], axis=1)
     if len(pa) == 0:
         return pa, checked
     hit = _tri_tri_cross(T[pa[:, 0]], T[pa[:, 1]]) | _tri_tri_cross(T[pa[:, 1]], T[pa[:, 0]])

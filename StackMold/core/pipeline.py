@@ -90,8 +90,9 @@ class BrepText:
 @dataclass
 class Brush:
     """A face-brush region: faces of part `part` (indices in that part's face
-    order), painted `material` to `depth` mm into the part ('depth' mode) or
-    bounded by the brushed contour and its chord ('chord' mode)."""
+    order, or a selector string of core.brushes such as "top:15" or
+    "near:0,0,40:8"), painted `material` to `depth` mm into the part
+    ('depth' mode) or bounded by the brushed contour and its chord ('chord')."""
     part: int
     faces: Sequence[int]
     material: str

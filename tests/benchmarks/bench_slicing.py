@@ -119,12 +119,12 @@ def main():
     V, F = torus()
     big = meshio.Mesh(V, F, "torus")
     zb = np.linspace(-14.5, 14.5, 50)
-    t_edges, _ = best(lambda: meshio.Mesh(V, F).edges(), 3)
-    big.edges()
-    big.bodies()
-    t_big, secs = best(lambda: slicer.slice_mesh(big, zb))
-    print(f"torus {len(F)} triangles, 50 planes: slice {t_big * 1e3:.1f} ms "
-          f"(+ edge table {t_edges * 1e3:.1f} ms once per mesh), "
+    # On a fresh mesh each time: its body table is built in the time, as in
+    # the pipeline (the slicer needs no edge table).
+    t_big, secs = best(lambda: slicer.slice_mesh(meshio.Mesh(V, F, "torus"), zb))
+    t_bodies, _ = best(lambda: meshio.Mesh(V, F).bodies(), 3)
+    print(f"torus {len(F)} triangles, 50 planes: slice {t_big * 1e3:.1f} ms on a fresh mesh "
+          f"(of which the body table {t_bodies * 1e3:.1f} ms), "
           f"{sum(len(p.geoms) for p in secs.polygons)} polygons (area sum {sum(p.area for p in secs.polygons):.1f}), "
           f"fallback planes {secs.fallback_planes}")
 
@@ -132,11 +132,9 @@ def main():
     if (MODELS / "bunny.ply").is_file():
         bunny = bunny_mesh()
         zs = planes(bunny)
-        bunny.edges()
-        bunny.bodies()
-        t_b, s = best(lambda: slicer.slice_mesh(bunny, zs), 10)
+        t_b, s = best(lambda: slicer.slice_mesh(meshio.Mesh(bunny.vertices, bunny.triangles), zs), 10)
         print(f"bunny {len(bunny.triangles)} triangles, 100 mm tall, {len(zs)} layers of 3 mm: "
-              f"{t_b * 1e3:.1f} ms to shapely polygons (area sum {sum(p.area for p in s.polygons):.1f}, "
+              f"{t_b * 1e3:.1f} ms to shapely polygons on a fresh mesh (area sum {sum(p.area for p in s.polygons):.1f}, "
               f"fallback planes {s.fallback_planes})")
         opts = Options(repair=True, scale=1.0)
         t_l, L = best(lambda: layering.make_instance(

@@ -259,3 +259,103 @@ def test_public_models(name, kw):
         assert len(inst.layers) == 33
     if name == "featuretype.STEP":
         assert all(e.brep for e in inst.elements())
+
+
+# ------------------------------------------------------------ face selectors
+
+def test_selector_parsing_and_errors():
+    from StackMold.core import brushes
+    assert list(brushes.parse("3,5-9")) == [3, 5, 6, 7, 8, 9]
+    assert brushes.parse("z>40").args == (2, ">", 40.0)
+    assert brushes.parse("x<-2.5").args == (0, "<", -2.5)
+    assert brushes.parse("top:15").args == (15.0,)
+    assert brushes.parse("normal:-x:30").args == ((-1.0, 0.0, 0.0), 30.0)
+    d, ang = brushes.parse("normal:0,0,2:45").args
+    assert d == pytest.approx((0, 0, 1)) and ang == 45
+    assert brushes.parse("near:1,2,3:4").args == ((1.0, 2.0, 3.0), 4.0)
+    # Selectors with arguments take several ':'-separated tokens.
+    sel, used = brushes.take(["near", "1,2,3", "4", "silicone_red", "3"])
+    assert sel.kind == "near" and used == 3
+    for bad in ["top:0", "top:150", "normal:+q:30", "normal:+z:200", "near:1,2:3", "near:1,2,3:0",
+                "bunny", "5-2", "z>abc", "top", "3:4"]:
+        with pytest.raises(ParameterError):
+            brushes.parse(bad)
+
+
+def tall_box():
+    """A 10 x 10 x 20 box standing at z = 5 (its base goes to z = 0)."""
+    return box_mesh(0, 0, 5, 10, 10, 25)
+
+
+def test_selectors_pick_faces_in_the_mold_frame():
+    from StackMold.core import brushes
+    V, F = tall_box()
+    from StackMold.core import meshio
+    m = layering.Model("mesh", "resin_black", "box", mesh=meshio.Mesh(V, F))
+    base = 5.0    # the lowest point is z = 0 for the selectors
+    # Centroids of the side triangles lie at 1/3 and 2/3 of the height.
+    top = brushes.resolve(brushes.parse("normal:+z:10"), m, base)
+    assert sorted(top.tolist()) == [2, 3]
+    assert sorted(brushes.resolve(brushes.parse("normal:-z:10"), m, base).tolist()) == [0, 1]
+    assert sorted(brushes.resolve(brushes.parse("top:10"), m, base).tolist()) == [2, 3]
+    hi = brushes.resolve(brushes.parse("z>10"), m, base)
+    assert set(top.tolist()) < set(hi.tolist()) and not set(hi.tolist()) & {0, 1}
+    assert sorted(brushes.resolve(brushes.parse("z<0.5"), m, base).tolist()) == [0, 1]
+    # A point just off the middle of the x = 10 wall: only that wall's triangles.
+    near = brushes.resolve(brushes.parse("near:10.5,5,10:1"), m, base)
+    assert sorted(near.tolist()) == [10, 11]
+    # A side view (normals within 45 degrees of +x) is the same wall.
+    assert sorted(brushes.resolve(brushes.parse("normal:+x:45"), m, base).tolist()) == [10, 11]
+
+
+def stacked_box(rows=10, size=10.0, height=20.0):
+    """A closed box whose walls are cut into `rows` bands in z: triangles
+    small enough in z for height selectors to split it."""
+    c = np.array([[0, 0], [size, 0], [size, size], [0, size]], dtype=float)
+    V = np.array([[x, y, k * height / rows] for k in range(rows + 1) for x, y in c])
+    F = []
+    for k in range(rows):
+        for i in range(4):
+            j = (i + 1) % 4
+            a, b, cc, d = k * 4 + i, k * 4 + j, (k + 1) * 4 + j, (k + 1) * 4 + i
+            F += [[a, b, cc], [a, cc, d]]
+    t = rows * 4
+    F += [[0, 2, 1], [0, 3, 2], [t, t + 1, t + 2], [t, t + 2, t + 3]]
+    return V, np.array(F)
+
+
+def test_selector_brushes_split_a_part_by_height():
+    from StackMold.core import brushes
+    parts = [PartSpec(stacked_box(), "resin_black")]
+    L = layered(parts, [Brush(0, brushes.parse("z>10"), "silicone_red", 2.0)], sheet_thickness=2.0)
+    assert not any("repaired" in w or "inside out" in w for w in L.warnings)
+    mats = [{e.material for e in l.elements} for l in L.instance.layers]
+    assert len(mats) == 10
+    assert all(m == {"resin_black"} for m in mats[:5])                   # below z = 10
+    assert all(m == {"resin_black", "silicone_red"} for m in mats[5:])    # a 2 mm band inside the wall
+    red = [e for e in L.instance.layers[7].elements if e.material == "silicone_red"]
+    assert sum(e.area for e in red) == pytest.approx(100 - 36, rel=1e-6)
+    assert any("paints" in w and "z>10" in w for w in L.warnings)
+    check_partition(L.instance)
+    # A cap: the top 15 % of the height, painted through the whole section.
+    L = layered(parts, [Brush(0, brushes.parse("top:15"), "silicone_red", 20.0)], sheet_thickness=2.0)
+    mats = [{e.material for e in l.elements} for l in L.instance.layers]
+    assert mats[-1] == {"silicone_red"} and mats[0] == {"resin_black"}
+    with pytest.raises(ParameterError, match="picks no triangles"):
+        layered(parts, [Brush(0, brushes.parse("z>100"), "silicone_red")])
+
+
+def test_selectors_on_brep_faces():
+    from StackMold.core import brushes
+    from StackMold.core.occ import shapes
+    import cadquery as cq
+    cyl = cq.Workplane("XY").circle(10).extrude(12).val().wrapped
+    m = layering.Model("brep", "resin_black", "cyl", shape=cyl)
+    tops = brushes.resolve(brushes.parse("normal:+z:5"), m, 0.0)
+    assert len(tops) == 1
+    lo, hi = shapes.bounds(shapes.face_list(cyl)[int(tops[0])])
+    assert lo[2] == pytest.approx(12, abs=1e-6) and hi[2] == pytest.approx(12, abs=1e-6)
+    side = brushes.resolve(brushes.parse("near:10,0,6:0.5"), m, 0.0)
+    assert len(side) == 1 and side[0] != tops[0]
+    L = layered([PartSpec(cyl, "resin_black")], [Brush(0, brushes.parse("near:10,0,6:0.5"), "silicone_red", 2.0)])
+    assert all({"resin_black", "silicone_red"} <= {e.material for e in l.elements} for l in L.instance.layers)

@@ -163,3 +163,19 @@ def test_public_meshes_read_and_check(name):
         assert rep.bodies == 2
     if name == "soup.stl":
         assert rep.is_soup
+
+
+def test_component_labels_are_the_smallest_node_with_or_without_scipy():
+    rng = np.random.default_rng(7)
+    for n in (1, 7, 300, 5000):
+        a, b = rng.integers(0, n, n // 2 + 1), rng.integers(0, n, n // 2 + 1)
+        lab = meshio._labels(a, b, n)
+        assert np.array_equal(lab, meshio._labels_numpy(a, b, n))
+        assert (lab <= np.arange(n)).all() and np.array_equal(lab[a], lab[b])
+    # Two boxes apart: two bodies, numbered in order of their first triangle.
+    V = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], dtype=float)
+    F = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
+                  [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]])
+    m = meshio.Mesh(np.vstack([V + 5, V]), np.vstack([F + 8, F]))
+    assert m.bodies().tolist() == [0] * 12 + [1] * 12
+    assert meshio.Mesh(V, F).bodies().tolist() == [0] * 12

@@ -138,3 +138,46 @@ def test_agrees_with_exact_section():
         exact = section.section(solid, zi, 0.01).multipolygon
         assert len(exact.geoms) == 1 and len(exact.geoms[0].interiors) == 1
         assert p.symmetric_difference(exact).area < 0.01 * exact.length
+
+
+def torus_mesh(R=30.0, r=10.0, n_major=120, n_minor=60):
+    u = np.linspace(0, 2 * np.pi, n_major, endpoint=False)
+    v = np.linspace(0, 2 * np.pi, n_minor, endpoint=False)
+    uu, vv = np.meshgrid(u, v, indexing="ij")
+    V = np.stack([(R + r * np.cos(vv)) * np.cos(uu), (R + r * np.cos(vv)) * np.sin(uu), r * np.sin(vv)], -1)
+    i, j = np.meshgrid(np.arange(n_major), np.arange(n_minor), indexing="ij")
+    a = i * n_minor + j
+    b = ((i + 1) % n_major) * n_minor + j
+    c = ((i + 1) % n_major) * n_minor + (j + 1) % n_minor
+    d = i * n_minor + (j + 1) % n_minor
+    F = np.concatenate([np.stack([a, b, c], -1).reshape(-1, 3), np.stack([a, c, d], -1).reshape(-1, 3)])
+    return V.reshape(-1, 3), F
+
+
+def test_rings_of_many_planes_nest_only_within_their_plane():
+    # Every plane of a torus is an annulus; the rings of all planes lie on
+    # top of each other in x, y, and each must find its own hole only.
+    R, r = 30.0, 10.0
+    z = np.linspace(-9.0, 9.0, 37)
+    s = slicer.slice_mesh(mesh(*torus_mesh(R, r)), z)
+    assert s.fallback_planes == []
+    for h, p in zip(z, s.polygons):
+        assert len(p.geoms) == 1 and len(p.geoms[0].interiors) == 1 and p.is_valid
+        w = np.sqrt(r * r - h * h)
+        assert p.area == pytest.approx(4 * np.pi * R * w, rel=0.02)
+        assert not p.contains(Point(0, 0)) and p.contains(Point(R, 0))
+
+
+def test_edge_keyed_cut_points_give_the_same_sections(monkeypatch):
+    V, F = torus_mesh()
+    Vo, Fo = box_mesh(-50, -50, -12, 50, 50, 12)
+    VV, FF = np.vstack([Vo, V]), np.vstack([Fo, F[:, ::-1] + 8])     # a torus-shaped cavity in a block
+    z = np.linspace(-11.0, 11.0, 12)
+    a = slicer.slice_mesh(mesh(VV, FF), z)
+    monkeypatch.setattr(slicer, "_PAIR_KEY_LIMIT", 0.0)
+    b = slicer.slice_mesh(mesh(VV, FF), z)
+    for p, q in zip(a.polygons, b.polygons):
+        assert p.is_valid and p.symmetric_difference(q).area < 1e-9
+    assert a.polygons[0].area == pytest.approx(100 * 100)
+    assert a.polygons[6].area < 100 * 100 - 1000
+    assert np.array_equal(a.seg_triangle, b.seg_triangle)

@@ -12,6 +12,8 @@ import shapely
 from shapely.geometry import LineString, MultiLineString, MultiPolygon, Polygon
 
 from OCP.BRepAdaptor import BRepAdaptor_Curve
+from OCP.BRepBndLib import BRepBndLib
+from OCP.Bnd import Bnd_Box
 from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse, BRepAlgoAPI_Section
 from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeFace, BRepBuilderAPI_MakePolygon
 from OCP.BRepTools import BRepTools, BRepTools_WireExplorer
@@ -42,11 +44,47 @@ def _explore(shape, kind):
         exp.Next()
 
 
+_FACES = []     # recent shapes sliced: [(shape, faces, z-ranges)], newest last
+
+
+def _faces_at(shape, z):
+    """A compound of the faces of `shape` whose z-range holds z. The section
+    is built on these alone: the boolean's set-up costs grow with every face
+    it is given, and a face that misses the plane adds no edge. The faces
+    keep their shared edges, so the cut edges still meet at the same
+    vertices. One shape is sliced at many heights in a row, so the face
+    ranges of the last few shapes are kept."""
+    hit = next((e for e in _FACES if e[0].IsEqual(shape)), None)
+    if hit is None:
+        faces = shapes.face_list(shape)
+        zr = np.empty((len(faces), 2))
+        for i, f in enumerate(faces):
+            b = Bnd_Box()
+            BRepBndLib.Add_s(f, b, False)    # loose box: never misses the face
+            _, _, z0, _, _, z1 = b.Get()
+            zr[i] = (z0, z1)
+        hit = (shape, faces, zr)
+        _FACES.append(hit)
+        del _FACES[:-4]
+    _, faces, zr = hit
+    sel = np.flatnonzero((zr[:, 0] <= z + 1e-6) & (zr[:, 1] >= z - 1e-6))
+    if len(sel) == len(faces):
+        return shape
+    return shapes.compound([faces[i] for i in sel]) if len(sel) else None
+
+
 def section_edges(shape, z):
     """The edges where the plane z cuts `shape`, moved to z = 0."""
+    shape = _faces_at(shape, z)
+    if shape is None:
+        return []
     sec = BRepAlgoAPI_Section(shape, _plane(z), False)
     sec.Approximation(True)       # splines rather than polylines on free-form faces
     sec.ComputePCurveOn1(False)
+    # Nor on the plane: a plane's pcurves follow from its 3D curves, and the
+    # faces made from these edges are planar (a quarter less time on
+    # free-form faces).
+    sec.ComputePCurveOn2(False)
     sec.Build()
     if not sec.IsDone():
         return []
