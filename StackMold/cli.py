@@ -53,6 +53,10 @@ def _add_model_options(p):
                         "near:X,Y,Z:R (within R of a point). Heights and points are in mm in the mold frame: "
                         "cast direction up, the model's lowest point at z = 0. DEPTH in mm (default 2), "
                         "MODE depth|chord (default depth)")
+    p.add_argument("--component", action="append", default=[], metavar="KIND:X,Y,Z:NX,NY,NZ",
+                   help="embed a component (led5, switch6, button12, speaker28, box, cylinder) at a point of "
+                        "the surface, its axis along the outward normal N (model frame, after --scale); its "
+                        "fixture holds it during the pour")
     p.add_argument("--time-limit", type=float, metavar="S", help="planner time limit in seconds (default 10)")
     p.add_argument("--materials", metavar="FILE", help="extra materials (JSON or TOML)")
     p.add_argument("--force", action="store_true", help="accept more than 2000 sheets")
@@ -68,6 +72,9 @@ def _add_build_options(p):
     p.add_argument("--grid", type=float, metavar="MM", help="break-away grid spacing (default 30)")
     p.add_argument("--grid-mode", choices=["engrave", "perforate", "off"], help="break-away lines (default engrave)")
     p.add_argument("--vent", type=float, metavar="MM", help="vent hole diameter (default 3)")
+    p.add_argument("--insert", action="append", default=[], metavar="PART:FACES",
+                   help="reproduce faces of B-rep part PART smoothly with a 3D-printed insert (FACES as for "
+                        "--brush); written as STL for flexible filament")
     p.add_argument("--preset", metavar="NAME", help="SVG colour preset of your laser software (default: red cut, blue engrave)")
 
 
@@ -132,6 +139,55 @@ def _brushes(args, nparts):
     return out
 
 
+def _components(args):
+    """--component KIND:X,Y,Z:NX,NY,NZ -> ComponentSpec, ids kind1, kind2..."""
+    from .core.pipeline import ComponentSpec
+    from .core.errors import ParameterError
+    from .core import components
+    out, seen = [], {}
+    for spec in getattr(args, "component", []) or []:
+        bits = spec.split(":")
+        try:
+            kind = bits[0]
+            point = tuple(float(x) for x in bits[1].split(","))
+            normal = tuple(float(x) for x in bits[2].split(","))
+            if len(bits) != 3 or len(point) != 3 or len(normal) != 3:
+                raise ValueError
+        except (IndexError, ValueError):
+            raise ParameterError(f"--component '{spec}' is not KIND:X,Y,Z:NX,NY,NZ",
+                                 "e.g. --component led5:0,0,40:0,0,1") from None
+        if kind not in components.KINDS:
+            raise ParameterError(f"--component kind '{kind}' is not known",
+                                 "use one of " + ", ".join(sorted(components.KINDS)))
+        seen[kind] = seen.get(kind, 0) + 1
+        out.append(ComponentSpec(f"{kind}_{seen[kind]}", kind, point, normal))
+    return out
+
+
+def _inserts(args, layered):
+    """--insert PART:FACES -> [(part index, face indices)] on the loaded parts."""
+    from .core.errors import ParameterError
+    from .core import brushes
+    out = []
+    for spec in getattr(args, "insert", []) or []:
+        bits = spec.split(":")
+        try:
+            part = int(bits[0])
+            sel, used = brushes.take(bits[1:])
+            if 1 + used != len(bits):
+                raise ValueError
+        except (IndexError, ValueError):
+            raise ParameterError(f"--insert '{spec}' is not PART:FACES", "e.g. --insert 0:top:20") from None
+        if not 0 <= part < len(layered.models):
+            raise ParameterError(f"--insert '{spec}' names part {part}, but there are {len(layered.models)} parts",
+                                 "parts are numbered from 0 in the order given")
+        faces = [int(f) for f in brushes.resolve(sel, layered.models[part])]
+        if not faces:
+            raise ParameterError(f"--insert '{spec}' selects no face of part {part}", "widen the selector")
+        out.append((part, faces))
+    return out
+
+
 def _layered(args, progress):
     """Inputs -> (model.Layered, Options). Layered instances and plans in
     JSON are planned as they are; files and examples are sliced."""
@@ -150,7 +206,8 @@ def _layered(args, progress):
         ex = examples.get(args.example)
         opts = _options(args, ex.options)
         models = pipeline.load_parts(ex.parts, opts, progress)
-        return pipeline.make_instance(models, ex.brushes, ex.components, opts, progress), opts
+        comps = list(ex.components) + _components(args)
+        return pipeline.make_instance(models, ex.brushes, comps, opts, progress), opts
     if not args.inputs:
         raise InputError("no input given", "give FILE:MATERIAL parts, a layered instance .json, or --example NAME")
     opts = _options(args)
@@ -166,7 +223,7 @@ def _layered(args, progress):
         lib[mat]  # unknown material -> clear error before any slicing
         specs.append(pipeline.PartSpec(path, mat, name=os.path.splitext(os.path.basename(path))[0]))
     models = pipeline.load_parts(specs, opts, progress)
-    return pipeline.make_instance(models, _brushes(args, len(specs)), (), opts, progress), opts
+    return pipeline.make_instance(models, _brushes(args, len(specs)), _components(args), opts, progress), opts
 
 
 def cmd_plan(args):
@@ -208,7 +265,9 @@ def _build(args, layered, opts):
     if not res.ok:
         raise StackMoldError(f"internal check failed: the plan does not verify at step {res.step}: {res.reason}",
                              "please report this model")
-    mold = pipeline.make_parts(plan, layered, opts, progress)
+    mold = pipeline.make_parts(plan, layered, opts, progress, high_fidelity=_inserts(args, layered))
+    for w in mold.insert_notes:
+        print(f"warning: {w}", file=sys.stderr)
     result = pipeline.write_outputs(mold, plan, opts, args.out, progress)
     print(describe_plan(plan))
     print(f"\nmold written to {os.path.abspath(args.out)} in {time.perf_counter() - _START[0]:.1f} s:")

@@ -412,7 +412,7 @@ def compute(inputs, cache=None, progress=None):
             cache.layered_key, cache.plan_key = lkey, None
         layered = cache.layered
         lap("slice")
-        pkey = _key(lkey, opts.time_limit)
+        pkey = _key(lkey, opts.time_limit, opts.seed)
         if pkey != cache.plan_key or cache.plan is None:
             t = time.perf_counter()
             cache.plan = pipeline.plan(layered.instance, opts, progress)
@@ -420,13 +420,10 @@ def compute(inputs, cache=None, progress=None):
             cache.plan_key = pkey
         plan = cache.plan
         lap("plan")
-        try:
-            verified = pipeline.verify(plan)
-        except ImportError:
-            verified = None
+        verified = pipeline.verify(plan)
         lap("verify")
-        mold = pipeline.make_parts(plan, layered, opts, progress)
-        notes = _add_inserts(mold, layered, inputs, opts) if inputs.high_fidelity else []
+        mold = pipeline.make_parts(plan, layered, opts, progress, high_fidelity=inputs.high_fidelity)
+        notes = list(getattr(mold, "insert_notes", []))
         lap("parts")
     except Cancelled:
         raise StackMoldError("planning was cancelled", "recompute the mold to plan again")
@@ -443,28 +440,6 @@ def compute(inputs, cache=None, progress=None):
     res.timings = timings
     res.notes = notes
     return res
-
-
-def _add_inserts(mold, layered, inputs, opts):
-    """Printed inserts for the high-fidelity faces; -> notes for the status
-    line. An insert that cannot be made is reported, and the rest of the
-    mold stands (it is only a nicer surface, not needed to cast)."""
-    try:
-        from ..core.fabrication import inserts
-    except ImportError:
-        inserts = None
-    make = getattr(inserts, "inserts_for_faces", None)
-    if make is None:
-        n = sum(len(f) for _p, f in inputs.high_fidelity)
-        return [f"{n} high-fidelity face(s) marked, but this version cannot make printed inserts"]
-    notes = []
-    for part_index, faces in inputs.high_fidelity:
-        name = inputs.specs[part_index].name
-        try:
-            mold.parts.extend(make(mold, layered, part_index, faces, opts))
-        except StackMoldError as exc:
-            notes.append(f"no insert for {name}: {exc}")
-    return notes
 
 
 # ---------------------------------------------------------------- proxy

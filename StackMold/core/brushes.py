@@ -204,16 +204,9 @@ def _point_triangle_distance(p, T):
 
 
 def _brep_near(faces, point, dz, r):
-    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
-    from OCP.BRepExtrema import BRepExtrema_DistShapeShape
-    from OCP.gp import gp_Pnt
-    v = BRepBuilderAPI_MakeVertex(gp_Pnt(point[0], point[1], point[2] + dz)).Vertex()
-    out = []
-    for i, f in enumerate(faces):
-        d = BRepExtrema_DistShapeShape(v, f)
-        if d.IsDone() and d.Value() <= r:
-            out.append(i)
-    return np.array(out, dtype=np.int64)
+    from .occ.shapes import point_distance
+    p = (point[0], point[1], point[2] + dz)
+    return np.array([i for i, f in enumerate(faces) if point_distance(f, p) <= r], dtype=np.int64)
 
 
 def resolve(selector, model, base_z=0.0):

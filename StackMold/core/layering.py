@@ -531,6 +531,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     comp_specs = []
     for c in components:
         spec, comp = _component(c, R, translation, t, n)
+        _check_on_surface(spec, placed)
         comp_specs.append(spec)
         inst.components.append(comp)
     return Layered(inst, placed, tuple(map(tuple, R.tolist())), tuple(translation.tolist()),
@@ -710,6 +711,30 @@ def _ranges(ks):
         if k is not None:
             start = prev = k
     return ", ".join(out)
+
+
+ON_SURFACE = 1.0   # mm: how far a component's point may lie from the surface
+
+
+def _check_on_surface(spec, placed):
+    """A component sits in the surface: half in the cast, half in its
+    fixture. A point off the surface would leave it floating in air or
+    buried, so refuse it with the distance."""
+    from .brushes import _point_triangle_distance
+    from .occ.shapes import point_distance
+    p = np.asarray(spec.point, dtype=float)
+    best = float("inf")
+    for m in placed:
+        if m.kind == "mesh":
+            T = m.mesh.vertices[m.mesh.triangles]
+            if len(T):
+                best = min(best, float(_point_triangle_distance(p, T).min()))
+        elif m.shape is not None:
+            best = min(best, point_distance(m.shape, p))
+    if best > ON_SURFACE:
+        raise ParameterError(f"component '{spec.id}' is {best:.1f} mm off the surface of the model",
+                             "place it on the surface (pick the point on a face, in the model's frame "
+                             "after --scale)")
 
 
 def _component(c, R, translation, t, n):

@@ -136,10 +136,24 @@ def verify(plan_):
     return _verify.verify(plan_)
 
 
-def make_parts(plan_, layered, options=Options(), progress=NULL):
-    """-> fabrication.parts.Mold: every named exact solid of the mold."""
-    from .fabrication import parts
-    return parts.make_parts(plan_, layered, options.checked(), progress)
+def make_parts(plan_, layered, options=Options(), progress=NULL, high_fidelity=()):
+    """-> fabrication.parts.Mold: every named exact solid of the mold.
+
+    `high_fidelity`: [(part index, faces)] reproduced by printed inserts. An
+    insert that cannot be made is only a rougher surface, not a broken mold:
+    it is reported in `mold.insert_notes` and the rest stands."""
+    from .errors import StackMoldError
+    from .fabrication import parts, inserts
+    mold = parts.make_parts(plan_, layered, options.checked(), progress)
+    mold.insert_notes = []
+    for part_index, faces in high_fidelity:
+        try:
+            mold.parts.extend(inserts.inserts_for_faces(mold, layered, part_index, faces, options))
+        except StackMoldError as exc:
+            name = getattr(layered.models[part_index], "name", "") if part_index < len(layered.models) else ""
+            note = f"no printed insert for part {name or part_index}: {exc}"
+            mold.insert_notes.append(note)
+    return mold
 
 
 def write_outputs(mold, plan_, options, out_dir, progress=NULL):

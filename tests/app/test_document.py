@@ -340,7 +340,7 @@ def test_high_fidelity_faces_get_a_printed_insert(doc, fc):
     fc.make.mark_high_fidelity(planner, base, ["Face1"])     # a mesh: no exact faces to copy
     doc.recompute()
     check_mold(planner, fc)
-    assert "no insert for Base" in planner.Status and "mesh" in planner.Status
+    assert "no printed insert for part Base" in planner.Status and "mesh" in planner.Status
 
 
 def test_step_replay_matches_plan(doc, fc):

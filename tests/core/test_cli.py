@@ -122,3 +122,23 @@ def test_plan_mesh_parts_with_materials(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "4 layers of 3 mm" in r.stdout
     assert run("verify", str(out)).returncode == 0
+
+
+def test_component_off_the_surface_is_refused():
+    r = run("plan", "--example", "figurine", "--component", "led5:500,500,500:0,0,1")
+    assert r.returncode == 2
+    assert "off the surface" in r.stderr and "Traceback" not in r.stderr
+    r = run("plan", "--example", "figurine", "--component", "lamp:0,0,44:0,0,1")
+    assert r.returncode == 2 and "not known" in r.stderr
+
+
+def test_build_with_a_component_and_an_insert(tmp_path):
+    out = tmp_path / "mold"
+    r = run("build", "--example", "figurine", "--component", "led5:0,0,44:0,0,1",
+            "--insert", "0:top:20", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    plan = json.loads((out / "plan.json").read_text())
+    assert [c["id"] for c in plan["components"]] == ["led5_1"]
+    assert any(s["op"] in ("insert_component", "insert_fixture") for s in plan["steps"])
+    stls = sorted(p.name for p in (out / "print").glob("*.stl"))
+    assert any(n.startswith("F_") for n in stls) and any(n.startswith("I_") for n in stls)

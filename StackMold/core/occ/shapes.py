@@ -192,3 +192,13 @@ def tessellate(shape, tolerance=0.05, angular=0.3):
     if not Vs:
         return np.zeros((0, 3)), np.zeros((0, 3), np.int64), np.zeros(0, np.int64)
     return np.vstack(Vs), np.vstack(Fs), np.concatenate(ids)
+
+
+def point_distance(shape, point):
+    """Shortest distance from a point to a shape (its faces, edges, vertices)."""
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeVertex
+    from OCP.BRepExtrema import BRepExtrema_DistShapeShape
+    from OCP.gp import gp_Pnt
+    v = BRepBuilderAPI_MakeVertex(gp_Pnt(*(float(x) for x in point))).Vertex()
+    d = BRepExtrema_DistShapeShape(v, shape)
+    return d.Value() if d.IsDone() else float("inf")
