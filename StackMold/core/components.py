@@ -1,7 +1,8 @@
 """The embedded-component library: sizes of the parts a mold can hold in
 place (LEDs, switches, buttons, speakers) and of generic boxes and
 cylinders. Millimetres; `h` runs along the component's axis (its outward
-normal), from the surface point inward into the part."""
+normal) and is centred on the surface point: h/2 inside the cast part,
+h/2 exposed in the fixture that holds it (fabrication/fixtures.py)."""
 
 import math
 

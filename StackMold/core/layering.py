@@ -31,6 +31,7 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Polygon, box
 
+from .fabrication.fixtures import booked_layers
 from . import components as component_library
 from . import brushes as selectors
 from . import meshio, slicer
@@ -532,6 +533,8 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     for c in components:
         spec, comp = _component(c, R, translation, t, n)
         _check_on_surface(spec, placed)
+        # the plan books exactly the layers the fixture's holder and pocket cross
+        comp.layers = booked_layers(spec, inst)
         comp_specs.append(spec)
         inst.components.append(comp)
     return Layered(inst, placed, tuple(map(tuple, R.tolist())), tuple(translation.tolist()),
@@ -738,19 +741,15 @@ def _check_on_surface(spec, placed):
 
 
 def _component(c, R, translation, t, n):
+    """ComponentSpec in the mold frame and its plan entry; the layers are
+    set from the fixture once the instance exists."""
     dims = component_library.dimensions(c.kind, c.dims)
     p = R @ np.asarray(c.point, dtype=float) + translation
     nv = R @ np.asarray(c.normal, dtype=float)
     if np.linalg.norm(nv) < 1e-12:
         raise ParameterError(f"component '{c.id}' has a zero normal", "give its outward axis, e.g. 0,0,1")
     nv = nv / np.linalg.norm(nv)
-    h = dims["h"] + c.clearance
-    r = component_library.radius(dims) + c.clearance
-    ends = np.array([p[2], p[2] - h * nv[2]])
-    spread = r * math.sqrt(max(0.0, 1.0 - nv[2] ** 2))
-    z0, z1 = ends.min() - spread, ends.max() + spread
-    first = int(min(max(math.floor(z0 / t), 0), n - 1))
-    last = int(min(max(math.floor(z1 / t - 1e-9), 0), n - 1))
+    first = last = int(min(max(math.floor(p[2] / t), 0), n - 1))
     spec = replace(c, point=tuple(p.tolist()), normal=tuple(nv.tolist()),
                    dims={k: v for k, v in dims.items()})
     comp = Component(c.id, c.kind, (first, last),

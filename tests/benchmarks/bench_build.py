@@ -1,8 +1,10 @@
 """Time the fabrication stages: exact parts, nesting, laser export, STEP,
 manual; sheets per second (target >= 20); growth with the sheet
-thickness (6, 3, 1.5 mm) on a built-in 3D example.
+thickness (6, 3, 1.5 mm) on a built-in 3D example. With --step also the
+whole of write_outputs, as `stackmold build` runs it (the STEP file is
+written in a forked child while the laser files and the manual are).
 
-    .venv/bin/python tests/benchmarks/bench_build.py [example] [--step]
+    .venv/bin/python tests/benchmarks/bench_build.py [example ...] [--step]
 """
 
 import os
@@ -14,7 +16,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."
 
 from StackMold.core import examples, planner                       # noqa: E402
 from StackMold.core.pipeline import Options                        # noqa: E402
-from StackMold.core.fabrication import parts, nesting, svg, dxf, manual, report   # noqa: E402
+from StackMold.core.fabrication import parts, nesting, svg, dxf, manual, report, outputs   # noqa: E402
 from StackMold.core.occ import export                              # noqa: E402
 
 
@@ -41,12 +43,15 @@ def run(name, t, with_step):
         size += len(svg.stock_svg(st, o.laser_preset)) + len(dxf.stock_dxf(st))
     t_laser = time.perf_counter() - t0
 
-    t_step = float("nan")
+    t_step = t_out = float("nan")
     if with_step:
         with tempfile.TemporaryDirectory() as d:
             t0 = time.perf_counter()
             export.write_step([(p.id, p.shape, p.color) for p in mold.parts], os.path.join(d, "mold.step"))
             t_step = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            outputs.write_outputs(mold, plan, o, os.path.join(d, "out"))
+            t_out = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     rep = report.build_report(mold, plan, o, stocks, [])
@@ -60,7 +65,8 @@ def run(name, t, with_step):
           f"casts {plan.count('cast')}  stock sheets {len(stocks)}")
     print(f"   slice {t_slice:6.2f} s  plan {t_plan:6.2f} s  | parts {t_parts:6.2f} s  "
           f"({n / t_parts:6.1f} sheets/s, {pieces / t_parts:6.1f} pieces/s)  nest {t_nest:5.2f} s  laser files {t_laser:5.2f} s "
-          f"({size / 1e6:.1f} MB)  step {t_step:5.2f} s  manual {t_manual:5.2f} s ({len(html) / 1e3:.0f} kB)")
+          f"({size / 1e6:.1f} MB)  step {t_step:5.2f} s  manual {t_manual:5.2f} s ({len(html) / 1e3:.0f} kB)  "
+          f"write_outputs {t_out:5.2f} s")
     return n / t_parts
 
 

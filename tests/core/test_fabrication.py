@@ -154,6 +154,13 @@ def test_vent_over_the_covered_part_of_b2(hand):
     s2 = mold.part(L.sheet_id(2))
     assert not s2.profile.geom.contains(Point(v["x"], v["y"]))
     assert any(seg[0] == "circle" for loop in S.face_loops(s2.profile.face) for seg in loop)
+    # the true circle, not the polygon of the profile, is what the solid lacks
+    r = Options().vent_diameter / 2
+    vent_poly = Point(v["x"], v["y"]).buffer(r, quad_segs=16)
+    t = s2.profile.thickness
+    assert S.is_valid(s2.shape)
+    assert S.volume(s2.shape) == pytest.approx((s2.profile.geom.area + vent_poly.area - math.pi * r * r) * t,
+                                               rel=1e-9)
     # no vent where the cast is open at the top
     assert not [v for v in mold.vents if v["cast"] in (1, 3)]
 
@@ -298,11 +305,15 @@ def test_fixture_bridges_the_sheets_it_crosses():
     first, last = fx.extra["layers"]
     d = fixtures.component_dims("led5")
     assert d["diameter"] == 5.0
-    # the holder crosses exactly the layers its height spans around z = 10.5
-    hb = S.bbox(fx.shape)
-    assert first == int(math.floor((hb[2] + 1e-3) / 3.0))
-    assert last == int(math.floor((hb[5] - 1e-3) / 3.0))
+    # the holder and the component together cross exactly the booked layers
+    hb, bb = S.bbox(fx.shape), S.bbox(mold.fixtures["led1"].body)
+    z0, z1 = min(hb[2], bb[2]), max(hb[5], bb[5])
+    assert first == int(math.floor((z0 + 1e-3) / 3.0))
+    assert last == int(math.floor((z1 - 1e-3) / 3.0))
     assert first <= 3 <= last
+    assert (first, last) == fixtures.booked_layers(lay.components[0], plan.instance)
+    # the plan of this test books (3, 4): the mismatch is reported
+    assert any("led1" in w and "books layers" in w for w in mold.warnings)
     for s in mold.by_kind("sheet"):
         v = S.overlap_volume(s.shape, fx.shape)
         assert v < 1e-4, (s.id, v)
@@ -313,6 +324,23 @@ def test_fixture_bridges_the_sheets_it_crosses():
     body = mold.fixtures["led1"].body
     b = S.bbox(body)
     assert b[0] == pytest.approx(30.0 - d["length"] / 2, abs=1e-3)
+    assert b[3] == pytest.approx(30.0 + d["length"] / 2, abs=1e-3)      # the other half stays exposed
+
+
+def test_booked_layers_follow_the_tilt_of_the_component():
+    t = 3.0
+    inst = Instance(t, box(-15, -15, 45, 35), {A: DEFAULT[A]},
+                    [Layer(k, k * t, (k + 1) * t, [Element(f"b{k}", k, A, box(0, 0, 30, 20))]) for k in range(10)])
+    up = ComponentSpec("c", "led5", (10.0, 10.0, 15.0), (0.0, 0.0, 1.0))
+    # pointing up: 8.6/2 into the cast below (with 0.2 clearance on top), holder 4.3 + 2 above
+    assert fixtures.z_extent(up) == (pytest.approx(15.0 - 4.3), pytest.approx(15.0 + 4.3 + 2.0))
+    assert fixtures.booked_layers(up, inst) == (3, 7)
+    down = ComponentSpec("c", "led5", (10.0, 10.0, 15.0), (0.0, 0.0, -1.0))
+    assert fixtures.booked_layers(down, inst) == (2, 6)
+    fx = fixtures.make_fixture(up, inst, "F_c")
+    assert fx.layers == (3, 7)
+    # cut-outs only where the holder is, above the surface point
+    assert sorted(fx.cutouts) == [5, 6, 7]
 
 
 def test_insert_fits_the_stair_steps():

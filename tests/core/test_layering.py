@@ -196,7 +196,9 @@ def test_components_and_library():
              ComponentSpec("sw", "box", (0, 20, 15), (-1, 0, 0), dims={"w": 4, "d": 4, "h": 3})]
     L = layered([PartSpec((V, F), "resin_black")], components=comps)
     c = {x.id: x for x in L.instance.components}
-    assert c["led1"].layers == (7, 9)        # 8.6 mm down from the top at 30
+    # 8.6 mm long, centred on the surface point at the top (z = 30): its
+    # lower half and pocket reach into layer 8; layer 9 is the top layer
+    assert c["led1"].layers == (8, 9)
     # A 4 x 4 box on its side around z = 15: its twist about the axis is free,
     # so it spans its circumscribed cylinder (radius 2.83 + clearance).
     assert c["sw"].layers == (3, 6)

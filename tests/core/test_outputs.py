@@ -166,6 +166,27 @@ def test_svg_outlines_equal_the_parts_grown_by_half_the_kerf(built):
         assert region.hausdorff_distance(moved) < o.kerf, pid
 
 
+def _bulge_ring(pts):
+    """Points of a closed polyline whose bulges are exact arcs."""
+    ring = []
+    for i, (x, y, b) in enumerate(pts):
+        ring.append((x, y))
+        if b:
+            x1, y1 = pts[(i + 1) % len(pts)][:2]
+            sweep = 4 * math.atan(b)                   # signed, counter-clockwise > 0
+            chord = math.hypot(x1 - x, y1 - y)
+            r = chord / (2 * math.sin(abs(sweep) / 2))
+            mx, my = (x + x1) / 2, (y + y1) / 2
+            h = r * math.cos(sweep / 2) * (1 if b > 0 else -1)   # centre left of the chord for b > 0
+            ux, uy = (x1 - x) / chord, (y1 - y) / chord
+            cx, cy = mx - uy * h, my + ux * h
+            a0 = math.atan2(y - cy, x - cx)
+            n = max(8, int(abs(sweep) * 200))
+            ring += [(cx + r * math.cos(a0 + sweep * k / n), cy + r * math.sin(a0 + sweep * k / n))
+                     for k in range(1, n)]
+    return ring
+
+
 def _dxf_regions(path):
     doc = ezdxf.readfile(path)
     msp = doc.modelspace()
@@ -176,7 +197,7 @@ def _dxf_regions(path):
             continue
         t = e.dxftype()
         if t == "LWPOLYLINE" and e.closed:
-            rings.append([tuple(p[:2]) for p in e.get_points()])
+            rings.append(_bulge_ring(list(e.get_points("xyb"))))
         elif t == "CIRCLE":
             c = e.dxf.center
             rings.append(list(Point(c[0], c[1]).buffer(e.dxf.radius, quad_segs=64).exterior.coords))
@@ -250,7 +271,50 @@ def test_exact_circle_gives_dxf_circle_and_svg_circle(tmp_path):
     assert any(abs(c.dxf.radius - 5.9) < 1e-6 for c in circles)     # hole r=6 shrunk by kerf/2
     root = ET.parse(os.path.join(res.out_dir, "laser/sheet_01.svg")).getroot()
     assert any(abs(float(c.get("r")) - 5.9) < 1e-6 for c in root.iter(SVGNS + "circle"))
-    # and the arc-joined corners of the kerf offset are SVG arcs
+    # the straight outline grows by kerf/2 with sharp (mitred) corners: four
+    # lines, no arcs
+    outline = nesting.part_paths(mold.part("S00"), o.kerf).cut[-1]
+    assert [s[0] for s in outline] == ["line"] * 4
+    xs = sorted(s[1][0] for s in outline)
+    assert (xs[0], xs[-1]) == (pytest.approx(-20.1, abs=1e-9), pytest.approx(20.1, abs=1e-9))
+
+
+def _d_shape_part():
+    """A laser part whose outline is a 20 mm wide half disc: a straight
+    edge and an exact arc, so the kerf offset goes through OCCT."""
+    from types import SimpleNamespace
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeWire, BRepBuilderAPI_MakeFace
+    from OCP.GC import GC_MakeArcOfCircle
+    from OCP.gp import gp_Pnt
+    a, m, b = gp_Pnt(-10, 0, 0), gp_Pnt(0, 10, 0), gp_Pnt(10, 0, 0)
+    arc = BRepBuilderAPI_MakeEdge(GC_MakeArcOfCircle(b, m, a).Value()).Edge()
+    line = BRepBuilderAPI_MakeEdge(a, b).Edge()
+    face = BRepBuilderAPI_MakeFace(BRepBuilderAPI_MakeWire(arc, line).Wire(), True).Face()
+    geom = Point(0, 0).buffer(10, quad_segs=256).intersection(Polygon([(-11, 0), (11, 0), (11, 11), (-11, 11)]))
+    prof = SimpleNamespace(face=face, geom=geom, perforate=[], engrave=[])
+    return SimpleNamespace(id="D1", label="D1", profile=prof)
+
+
+def test_arcs_stay_arcs_in_svg_and_dxf(tmp_path):
+    from StackMold.core.fabrication import dxf as DXF
+    part = _d_shape_part()
+    kerf = 0.2
+    paths = nesting.part_paths(part, kerf)
+    segs = [s for lp in paths.cut for s in lp]
+    assert any(s[0] == "arc" and abs(s[2] - 10.1) < 1e-6 for s in segs)
+    st = nesting.nest([part], kerf, (100.0, 100.0), 3.0)[0]
+    want = math.pi * 10.1 ** 2 / 2 + 20.0 * 0.1 + math.pi * 0.1 ** 2 / 2   # half disc grown by kerf/2
+    # DXF: one closed polyline with exact bulges, no loose LINE/ARC entities
+    f = tmp_path / "d.dxf"
+    f.write_text(DXF.stock_dxf(st))
+    doc, region = _dxf_regions(str(f))
+    kinds = [e.dxftype() for e in doc.modelspace() if e.dxf.layer == "CUT"]
+    assert kinds == ["LWPOLYLINE"]
+    assert region.area == pytest.approx(want, rel=1e-4)
+    pl = [e for e in doc.modelspace() if e.dxftype() == "LWPOLYLINE"][0]
+    assert any(abs(b) > 0.5 for *_, b in pl.get_points("xyb"))
+    # SVG: the arc is an arc command
+    root = ET.fromstring(SVG.stock_svg(st, Options().laser_preset))
     assert any(" A " in (p.get("d") or "") for p in root.iter(SVGNS + "path"))
 
 
@@ -289,6 +353,15 @@ def test_report_counts_and_amounts(built):
     assert rep["time"]["cure_minutes"] == 720
     assert rep["time"]["total_minutes"] == pytest.approx(
         rep["time"]["laser_minutes"] + rep["time"]["bench_minutes"] + rep["time"]["cure_minutes"], abs=0.01)
+
+
+def test_step_file_is_byte_identical_across_builds(built, tmp_path):
+    from StackMold.core.occ import export
+    plan, mold, o, res = built
+    export.write_step([(p.id, p.shape, p.color) for p in mold.parts], tmp_path / "again.step")
+    first = open(os.path.join(res.out_dir, "mold.step"), "rb").read()
+    assert first == (tmp_path / "again.step").read_bytes()
+    assert b"2000-01-01T00:00:00" in first[:600]
 
 
 def test_step_names_every_part(built):
@@ -351,3 +424,65 @@ def test_fixtures_are_printed(tmp_path):
     assert os.path.getsize(os.path.join(res.out_dir, "print/F_led1.stl")) > 84
     html = open(os.path.join(res.out_dir, "manual/index.html")).read()
     assert "F-led1" in html
+
+
+def test_step_reads_back_to_valid_solids_of_the_same_volume(built):
+    from OCP.STEPControl import STEPControl_Reader
+    from OCP.IFSelect import IFSelect_RetDone
+    from StackMold.core.occ import solids as S
+    plan, mold, o, res = built
+    r = STEPControl_Reader()
+    assert r.ReadFile(os.path.join(res.out_dir, "mold.step")) == IFSelect_RetDone
+    r.TransferRoots()
+    solids = S.solids_of(r.OneShape())
+    assert len(solids) == len(mold.parts)
+    assert all(S.is_valid(s) for s in solids)
+    assert sum(S.volume(s) for s in solids) == pytest.approx(sum(S.volume(p.shape) for p in mold.parts), rel=1e-6)
+
+
+def test_a_failing_step_writer_fails_the_build_and_keeps_the_previous_outputs(tmp_path, monkeypatch):
+    from StackMold.core.occ import export
+    plan, lay = hand_plan()
+    o = Options()
+    mold = P.make_parts(plan, lay, o)
+    out = tmp_path / "mold"
+    outputs.write_outputs(mold, plan, o, out, step=False)
+    before = (out / "report.json").read_bytes()
+
+    def broken(*a, **k):
+        raise OSError("no space left for mold.step")
+    monkeypatch.setattr(export, "write_step", broken)
+    with pytest.raises((OSError, RuntimeError), match="no space left for mold.step"):
+        outputs.write_outputs(mold, plan, o, out)
+    assert (out / "report.json").read_bytes() == before
+    assert sorted(os.listdir(tmp_path)) == ["mold"]
+
+
+_WRITE_IN_A_FRESH_PROCESS = """
+import sys
+sys.path.insert(0, sys.argv[2])
+from test_fabrication import hand_plan
+from StackMold.core.pipeline import Options
+from StackMold.core.fabrication import parts as P, outputs
+plan, lay = hand_plan()
+o = Options()
+outputs.write_outputs(P.make_parts(plan, lay, o), plan, o, sys.argv[1])
+"""
+
+
+def test_outputs_are_byte_identical_across_processes(tmp_path):
+    """Hash seeds and memory addresses change from run to run: neither the
+    DXF classes nor the STEP colour styles may follow them."""
+    import subprocess
+    import sys
+    here = os.path.dirname(os.path.abspath(__file__))
+    root = os.path.dirname(os.path.dirname(here))
+    digests = []
+    for seed in ("1", "2"):
+        out = tmp_path / seed
+        env = dict(os.environ, PYTHONHASHSEED=seed, PYTHONPATH=os.pathsep.join([root, here]))
+        subprocess.run([sys.executable, "-c", _WRITE_IN_A_FRESH_PROCESS, str(out), here],
+                       check=True, env=env, cwd=root)
+        digests.append({f: (out / f).read_bytes() for f in ("laser/sheet_01.dxf", "mold.step", "report.json")})
+    for f in digests[0]:
+        assert digests[0][f] == digests[1][f], f

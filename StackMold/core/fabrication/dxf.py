@@ -1,7 +1,7 @@
 """DXF files for the laser (ezdxf): millimetres, layers CUT and ENGRAVE
-(perforations on CUT), exact circles as CIRCLE, arcs as ARC, straight
-loops as closed LWPOLYLINE. Deterministic: fixed header dates and GUIDs,
-handles in creation order.
+(perforations on CUT), exact circles as CIRCLE, every other contour one
+closed LWPOLYLINE with its arcs as exact bulges. Deterministic: fixed
+header dates and GUIDs, handles in creation order.
 """
 
 import io
@@ -10,6 +10,8 @@ from contextlib import contextmanager
 
 import ezdxf
 from ezdxf import units
+
+from .nesting import arc_sweep
 
 CUT, ENGRAVE = "CUT", "ENGRAVE"
 
@@ -23,6 +25,17 @@ def _fixed_metadata():
         yield
     finally:
         ezdxf.options.write_fixed_meta_data_for_testing = old
+
+
+def _fixed_classes(doc):
+    """Register the CLASS entries in a fixed order: ezdxf adds the ones for
+    the entity types in use from a set, whose order changes with Python's
+    hash seed from run to run."""
+    from ezdxf.sections.classes import REQUIRED_CLASSES, REQ_R2004
+    for name in REQUIRED_CLASSES.get(doc.dxfversion, REQ_R2004):
+        doc.classes.add_class(name)
+    for name in sorted(doc.entitydb.dxf_types_in_use()):
+        doc.classes.add_class(name)
 
 
 def _r(x):
@@ -54,6 +67,7 @@ def stock_dxf(stock):
                     msp.add_lwpolyline([_pt(p) for p in line], dxfattribs={"layer": CUT})
             for loop in paths.cut:
                 _add_loop(msp, loop)
+        _fixed_classes(doc)
         buf = io.StringIO()
         doc.write(buf)
     return buf.getvalue()
@@ -65,19 +79,28 @@ def _add_loop(msp, loop):
         c, r = loop[0][1], loop[0][2]
         msp.add_circle(_pt(c), _r(r), dxfattribs=att)
         return
-    if all(s[0] == "line" for s in loop):
-        pts = [_pt(s[1]) for s in loop]
-        msp.add_lwpolyline(pts, close=True, dxfattribs=att)
-        return
+    if any(s[0] == "circle" for s in loop):     # not a contour: each circle on its own
+        for s in loop:
+            if s[0] == "circle":
+                msp.add_circle(_pt(s[1]), _r(s[2]), dxfattribs=att)
+        loop = [s for s in loop if s[0] != "circle"]
+        if not loop:
+            return
+    # one closed polyline per contour, arcs as bulges: a laser program
+    # then follows the contour without lifting, and the file stays small
+    pts = []
     for s in loop:
         if s[0] == "line":
-            msp.add_line(_pt(s[1]), _pt(s[2]), dxfattribs=att)
-        elif s[0] == "arc":
-            _, c, r, p0, p1, ccw = s
-            a0 = math.degrees(math.atan2(p0[1] - c[1], p0[0] - c[0]))
-            a1 = math.degrees(math.atan2(p1[1] - c[1], p1[0] - c[0]))
-            if not ccw:            # DXF arcs run counter-clockwise
-                a0, a1 = a1, a0
-            msp.add_arc(_pt(c), _r(r), _r(a0 % 360.0), _r(a1 % 360.0), dxfattribs=att)
+            pts.append(_pt(s[1]) + (0.0,))
         else:
-            msp.add_circle(_pt(s[1]), _r(s[2]), dxfattribs=att)
+            _, c, r, p0, p1, ccw = s
+            sweep = arc_sweep(s)
+            # a bulge grows without bound towards a full turn: halve big arcs
+            n = 2 if sweep > math.pi else 1
+            a0 = math.atan2(p0[1] - c[1], p0[0] - c[0])
+            b = math.tan(sweep / n / 4.0) * (1 if ccw else -1)
+            for i in range(n):
+                a = a0 + (sweep * i / n) * (1 if ccw else -1)
+                q = p0 if i == 0 else (c[0] + r * math.cos(a), c[1] + r * math.sin(a))
+                pts.append(_pt(q) + (_r(b),))
+    msp.add_lwpolyline(pts, format="xyb", close=True, dxfattribs=att)

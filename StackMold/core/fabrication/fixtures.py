@@ -2,10 +2,15 @@
 button, speaker...) in place while the material around it is cast.
 
 The component sits at its surface point with its axis along the outward
-normal; half of it reaches into the cavity (the cast grips it), the outer
-half sits in the holder. The holder is a block bridging the sheets it
-crosses; each of those sheets gets a cut-out of the holder's footprint in
-its layer, so the holder drops in between sheets like a prop.
+normal, its length centred on that point: half of it reaches into the
+cavity (the cast grips it), the outer half stays exposed and sits in the
+holder. The holder is a block bridging the sheets it crosses; each of
+those sheets gets a cut-out of the holder's footprint in its layer, so the
+holder drops in between sheets like a prop.
+
+The layers a plan books for a component are those the component and its
+holder cross together: `booked_layers` is that rule, and `Fixture.layers`
+is its answer for the holder that is made.
 """
 
 import math
@@ -129,20 +134,53 @@ def _slab_footprint(corners, z0, z1):
     return hull if isinstance(hull, Polygon) and hull.area > 1e-6 else None
 
 
-def make_fixture(spec, instance, fixture_id, wall=WALL):
-    """The holder of ComponentSpec `spec` and the cut-outs it needs in the
-    sheets of `instance` (layers in the mold frame)."""
+def _sizes(spec, wall):
     d = component_dims(spec.kind, getattr(spec, "dims", None))
     clr = float(getattr(spec, "clearance", 0.2) or 0.0)
-    axis = _unit(spec.normal)
-    p = tuple(float(c) for c in spec.point)
     length = float(d.get("length", 10.0))
     if d.get("shape") == "round":
         w = dp = float(d.get("diameter", 10.0))
     else:
         w, dp = float(d.get("width", 10.0)), float(d.get("depth", d.get("width", 10.0)))
-    sx, sy = w + 2 * (wall + clr), dp + 2 * (wall + clr)
-    top = length / 2 + wall
+    return d, clr, length, w, dp, (w + 2 * (wall + clr), dp + 2 * (wall + clr), length / 2 + wall)
+
+
+def z_extent(spec, wall=WALL):
+    """Lowest and highest z of the component (with its clearance) and its
+    holder together, mold frame."""
+    d, clr, length, w, dp, (sx, sy, top) = _sizes(spec, wall)
+    axis = _unit(spec.normal)
+    p = tuple(float(c) for c in spec.point)
+    zs = [q[2] for q in _box_corners(p, axis, sx, sy, 0.0, top)]
+    if d.get("shape") == "round":
+        # a cylinder reaches r * sin(tilt) above and below its end centres
+        r = w / 2 + clr
+        spread = r * math.sqrt(max(0.0, 1.0 - axis[2] ** 2))
+        for lz in (-length / 2, length / 2 + clr):
+            zs += [p[2] + lz * axis[2] - spread, p[2] + lz * axis[2] + spread]
+    else:
+        zs += [q[2] for q in _box_corners(p, axis, w + 2 * clr, dp + 2 * clr, -length / 2, length / 2 + clr)]
+    return min(zs), max(zs)
+
+
+def booked_layers(spec, instance, wall=WALL):
+    """(first, last) layer the component and its holder cross: a layer
+    counts when they reach more than a micrometre into its slab."""
+    z0, z1 = z_extent(spec, wall)
+    ks = [l.index for l in instance.layers if min(z1, l.z1) - max(z0, l.z0) > 1e-3]
+    if not ks:
+        n = len(instance.layers) - 1
+        k = 0 if z1 <= instance.layers[0].z0 else n
+        return (k, k)
+    return (ks[0], ks[-1])
+
+
+def make_fixture(spec, instance, fixture_id, wall=WALL):
+    """The holder of ComponentSpec `spec` and the cut-outs it needs in the
+    sheets of `instance` (layers in the mold frame)."""
+    d, clr, length, w, dp, (sx, sy, top) = _sizes(spec, wall)
+    axis = _unit(spec.normal)
+    p = tuple(float(c) for c in spec.point)
     holder = S.oriented_box(p, axis, sx, sy, 0.0, top)
     if d.get("shape") == "round":
         body = S.oriented_cylinder(p, axis, w / 2, -length / 2, length / 2)
@@ -155,10 +193,12 @@ def make_fixture(spec, instance, fixture_id, wall=WALL):
     shape = solids[0] if len(solids) == 1 else S.compound(solids)
     corners = _box_corners(p, axis, sx, sy, 0.0, top)
     cutouts = {}
+    hz0, hz1 = min(q[2] for q in corners), max(q[2] for q in corners)
     for layer in instance.layers:
+        if min(hz1, layer.z1) - max(hz0, layer.z0) <= 1e-3:
+            continue    # touching a slab's face is not crossing it
         fp = _slab_footprint(corners, layer.z0, layer.z1)
         if fp is not None and fp.area > instance.eps_area:
             cutouts[layer.index] = fp
-    ks = sorted(cutouts)
     return Fixture(fixture_id, spec.id, spec.kind, shape, body, cutouts,
-                   (ks[0], ks[-1]) if ks else (0, 0), d)
+                   booked_layers(spec, instance, wall), d)

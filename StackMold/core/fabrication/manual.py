@@ -53,6 +53,8 @@ class _Stack:
         self.inst = plan.instance
         self.emap = self.inst.element_map()
         self.sheet_labels = {}
+        self._sheet_region = {}     # layer -> outline minus its cavity
+        self._spans = {}            # (element id, section y) -> [(x0, x1)]
         for p in mold.by_kind("sheet"):
             self.sheet_labels.setdefault(p.layer, []).append(p.label)
 
@@ -77,12 +79,14 @@ class _Stack:
             if open_.is_empty:
                 break
             layer = inst.layers[k]
-            sheet = R.difference(inst.cavity(k)).intersection(open_)
+            if k not in self._sheet_region:    # the same for every step's drawing
+                self._sheet_region[k] = R.difference(inst.cavity(k))
+            sheet = _clip(self._sheet_region[k], open_, R)
             if not sheet.is_empty and sheet.area > 1e-6:
                 items.append((sheet, SHEET_FILL, "#a08850", 1.0, "sheet"))
             see_through = []
             for e in layer.elements:
-                vis = e.polygon.intersection(open_)
+                vis = _clip(e.polygon, open_, R)
                 if vis.is_empty or vis.area <= 1e-6:
                     continue
                 s = state.get(e.id, "empty")
@@ -128,13 +132,12 @@ class _Stack:
             items.append((row, SHEET_FILL if placed else "#ffffff", "#a08850" if placed else "#cccccc",
                           1.0 if placed else 0.4, "sheet" if placed else "absent"))
             for e in layer.elements:
-                seg = e.polygon.intersection(cut)
-                if seg.is_empty:
-                    continue
-                for part in getattr(seg, "geoms", [seg]):
-                    if part.length <= 0:
-                        continue
-                    x0, _, x1, _ = part.bounds
+                key = (e.id, y)
+                if key not in self._spans:     # steps with the same section line share it
+                    seg = e.polygon.intersection(cut)
+                    self._spans[key] = [] if seg.is_empty else \
+                        [(part.bounds[0], part.bounds[2]) for part in getattr(seg, "geoms", [seg]) if part.length > 0]
+                for x0, x1 in self._spans[key]:
                     r = box(x0, z0, x1, z0 + t_draw)
                     s = state.get(e.id, "empty")
                     if not placed and s == "empty":
@@ -149,6 +152,17 @@ class _Stack:
                         items.append((r.boundary, "none", CAST_STROKE, 1.0, "highlight"))
             items.append(("text", maxx + 1.0, z0 + 0.15 * t_draw, 0.7 * t_draw, L.sheet_label(k)))
         return drawing_svg(items, stroke=0.2, title=title)
+
+
+def _clip(geom, window, outline):
+    """geom ∩ window, without the overlay when the window is the whole
+    outline (nothing above) or their boxes are apart."""
+    if window is outline:
+        return geom
+    a, b = geom.bounds, window.bounds
+    if a[0] > b[2] or b[0] > a[2] or a[1] > b[3] or b[1] > a[3]:
+        return Polygon()
+    return geom.intersection(window)
 
 
 def _sheet_list(stack, layers):

@@ -1,9 +1,11 @@
 """Laser paths of the parts and their placement on bed-sized stock sheets.
 
 Each laser part gives its cut loops (kerf-compensated: the beam runs
-kerf/2 outside the material, so outlines grow and holes shrink, and
-corners on the material side are arcs as the beam rounds them), its
-perforation dashes and its engraving lines. Parts are nested on their
+kerf/2 outside the material, so outlines grow and holes shrink; straight
+profiles are offset in shapely with mitred corners and round holes kept
+as circles, profiles with other curved edges by OCCT with arcs where the
+beam rounds a corner), its perforation dashes and its engraving lines,
+computed once per part and moved onto the bed for the SVG, DXF and report. Parts are nested on their
 bounding boxes by a deterministic first-fit-decreasing shelf packing with
 90-degree rotation: tallest parts first, each into the first shelf of the
 first stock sheet where it fits.
@@ -13,6 +15,7 @@ import math
 from dataclasses import dataclass, field
 
 from shapely.geometry import Polygon
+from shapely.geometry.polygon import orient
 
 from ..errors import ParameterError
 from ..occ import solids as S
@@ -84,14 +87,47 @@ def _ring_loop(coords):
     return [("line", tuple(pts[i]), tuple(pts[i + 1])) for i in range(len(pts) - 1)]
 
 
+def _straight_face_loops(face, d):
+    """Kerf loops of a face whose edges are all straight (round holes
+    allowed), by shapely: mitred corners, which leave the same material as
+    the beam rounding them and keep a mesh section's contour free of
+    hundreds of tiny arcs. None when the face has curved edges."""
+    rings = S.straight_rings(face)
+    if rings is None:
+        return None
+    outer, holes, circles = rings
+    poly = Polygon(outer, holes)
+    if not poly.is_valid:
+        return None
+    # the mitre never reaches further than 2 d from a corner (bevelled
+    # beyond): the beam still stays d clear of the material
+    g = poly.buffer(d, join_style=2, mitre_limit=2.0) if d > 0 else poly
+    loops = []
+    for pg in ([g] if isinstance(g, Polygon) else list(getattr(g, "geoms", []))):
+        pg = orient(pg, 1.0)
+        loops.append(_ring_loop(pg.exterior.coords))
+        loops.extend(_ring_loop(r.coords) for r in pg.interiors)
+    # a round hole shrinks on its own (holes are disjoint) and stays a circle
+    loops.extend([("circle", c, r - d)] for c, r in circles if r - d > 1e-6)
+    return loops, g.bounds
+
+
 def part_paths(part, kerf):
     """LaserPaths of a laser part in its flat frame."""
     prof = part.profile
     d = kerf / 2.0
+    minx, miny, maxx, maxy = prof.geom.bounds
+    bounds = [minx - d, miny - d, maxx + d, maxy + d]
     loops = None
     if prof.face is not None:
         loops = []
         for f in S.faces_of(prof.face):
+            straight = _straight_face_loops(f, d)
+            if straight is not None:
+                loops.extend(straight[0])
+                b = straight[1]
+                bounds = [min(bounds[0], b[0]), min(bounds[1], b[1]), max(bounds[2], b[2]), max(bounds[3], b[3])]
+                continue
             wires = S.offset_face_wires(f, d)
             if wires is None:
                 loops = None
@@ -109,10 +145,8 @@ def part_paths(part, kerf):
             loops.extend(_ring_loop(r.coords) for r in g.interiors)
     # holes first, the outline last: the part stays put until its holes are cut
     loops.sort(key=lambda lp: abs(_loop_area(lp)))
-    minx, miny, maxx, maxy = prof.geom.bounds
-    bounds = (minx - d, miny - d, maxx + d, maxy + d)
     return LaserPaths(loops, [list(ln.coords) for ln in prof.perforate],
-                      [list(ln.coords) for ln in prof.engrave], bounds)
+                      [list(ln.coords) for ln in prof.engrave], tuple(bounds))
 
 
 def _transform(paths, rotated, dx, dy):

@@ -10,11 +10,17 @@ previous outputs as they were.
       manual/index.html                        the casting procedure
       plan.json                                the plan (stackmold-plan/1)
       report.json                              counts, cut length, times, amounts
+
+The STEP assembly, the slowest file, is written by a forked child while
+the parent writes the rest (see _start_step).
 """
 
 import os
 import shutil
+import signal
+import sys
 import tempfile
+import threading
 from dataclasses import dataclass, field
 
 from ..errors import StackMoldError
@@ -84,7 +90,72 @@ def _swap(tmp, out_dir):
         shutil.rmtree(old, ignore_errors=True)
 
 
+def _start_step(items, path):
+    """Write the STEP assembly, in a forked child when that is safe (a
+    process with no other threads, outside FreeCAD) so that the parent
+    writes the laser files and the manual meanwhile: OCCT's STEP transfer
+    is the longest single stage of a build. -> wait(cancel=False)."""
+    if not hasattr(os, "fork") or threading.active_count() > 1 or "FreeCAD" in sys.modules:
+        X.write_step(items, path)
+        return lambda cancel=False: None
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:          # the child: write, answer on the pipe, never return
+        code = 0
+        try:
+            os.close(r)
+            X.write_step(items, path)
+            answer = b"ok"
+        except BaseException as exc:
+            code = 1
+            answer = b"!" + f"{type(exc).__name__}: {exc}".encode("utf-8", "replace")[:4000]
+        try:
+            os.write(w, answer)
+        except BaseException:
+            pass
+        os._exit(code)
+    os.close(w)
+    done = []
+
+    def wait(cancel=False):
+        if done:
+            return
+        done.append(True)
+        if cancel:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+        # the pipe, not the exit status, tells how it went: with SIGCHLD
+        # ignored the child is reaped before waitpid can see it
+        with os.fdopen(r, "rb") as f:
+            answer = f.read()
+        try:
+            os.waitpid(pid, 0)
+        except ChildProcessError:
+            pass
+        if cancel or answer == b"ok":
+            return
+        if answer.startswith(b"!"):
+            raise RuntimeError(answer[1:].decode("utf-8", "replace"))
+        raise RuntimeError("the STEP writer stopped before it finished")
+    return wait
+
+
 def _write_all(mold, plan, options, root, progress, all_stl, step):
+    wait = None
+    if step:
+        wait = _start_step([(p.id, p.shape, p.color) for p in mold.parts], os.path.join(root, "mold.step"))
+    try:
+        files, report = _write_rest(mold, plan, options, root, progress, all_stl, step, wait)
+    except BaseException:
+        if wait is not None:
+            wait(cancel=True)
+        raise
+    return files, report
+
+
+def _write_rest(mold, plan, options, root, progress, all_stl, step, wait):
     files = []
     laser = [p for p in mold.laser_parts()]
     progress.stage("nesting", total=len(laser))
@@ -109,8 +180,7 @@ def _write_all(mold, plan, options, root, progress, all_stl, step):
             X.write_stl(p.shape, os.path.join(root, "print", p.id + ".stl"))
             files.append(f"print/{p.id}.stl")
     if step:
-        X.write_step([(p.id, p.shape, p.color) for p in mold.parts], os.path.join(root, "mold.step"))
-        files.append("mold.step")
+        files.append("mold.step")     # under way since the start (see _start_step)
     _step(progress, len(stocks) + 2, "mold.step")
     _write(os.path.join(root, "plan.json"), planfile.dumps(rep.without_timings(plan)))
     files.append("plan.json")
@@ -122,4 +192,6 @@ def _write_all(mold, plan, options, root, progress, all_stl, step):
     _write(os.path.join(root, "manual", "index.html"), html)
     _write(os.path.join(root, "report.json"), rep.dumps(report))
     _step(progress, 1, "manual")
+    if wait is not None:
+        wait()
     return sorted(files), report

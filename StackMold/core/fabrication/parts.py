@@ -203,6 +203,12 @@ def place_label(region, text, heights=LABEL_HEIGHTS, pad=0.8, prefer=None):
             c = polylabel(g, tolerance=max(0.1, h / 4))
             xs.append(c.x - w / 2)
             ys.append(c.y - h / 2)
+        # the few preferred spots first: they usually fit, and the scan
+        # below (up to 1600 boxes) would pick the same one
+        for x, y in zip(xs, ys):
+            b = box(x, y, x + w, y + h)
+            if inner.contains(b):
+                return L.text_strokes(text, h, x, y), b
         step = max(h / 2, (maxx - minx) / 40, (maxy - miny) / 40)
         gx = np.arange(minx, maxx - w + 1e-9, step)
         gy = np.arange(miny, maxy - h + 1e-9, step)
@@ -260,6 +266,33 @@ def _dashes(lines, cut, gap):
                 out.append(substring(ln, d, e))
             d = e + gap
     return out
+
+
+def _faces_with_vents(pieces, vent_polys, vent_circles):
+    """Faces of the shapely pieces with every vent, a hole of its own in
+    a piece, as an exact circle. None when a vent merged with another
+    boundary (the boolean cut then shapes it)."""
+    if len(vent_polys) != len(vent_circles):
+        return None
+    found = 0
+    faces = []
+    for g in pieces:
+        rings, circles = [], []
+        for ring in g.interiors:
+            hole = Polygon(ring)
+            hit = None
+            for vp, (x, y, r) in zip(vent_polys, vent_circles):
+                if abs(hole.area - vp.area) <= 1e-6 * vp.area and \
+                        hole.centroid.distance(Point(x, y)) < 1e-6 and hole.symmetric_difference(vp).area < 1e-6 * vp.area:
+                    hit = (x, y, r)
+                    break
+            if hit is None:
+                rings.append(ring)
+            else:
+                circles.append(hit)
+        found += len(circles)
+        faces.append(S.polygon_face(Polygon(g.exterior, rings), circles=circles))
+    return faces if found == len(vent_circles) else None
 
 
 def _same_piece(face, geom_pieces, used):
@@ -363,6 +396,7 @@ class _Builder:
         self.history = stack_history(plan)
         self.sheet_holes = {k: [] for k in range(len(self.inst.layers))}    # shapely
         self.sheet_hole_faces = {k: [] for k in range(len(self.inst.layers))}
+        self.sheet_hole_circles = {k: [] for k in range(len(self.inst.layers))}   # (x, y, r)
         self.prop_vents = {}         # element id -> [(x, y)]
         self.vents = []
 
@@ -436,6 +470,7 @@ class _Builder:
             if kind == "sheet":
                 self.sheet_holes[ref].append(circle)
                 self.sheet_hole_faces[ref].append(S.circle_face(pt.x, pt.y, r))
+                self.sheet_hole_circles[ref].append((pt.x, pt.y, r))
             else:
                 self.prop_vents.setdefault(ref, []).append((pt.x, pt.y))
 
@@ -510,6 +545,12 @@ class _Builder:
                 continue
             fx = make_fixture(spec, self.inst, L.fixture_id(cid))
             self.fixtures[cid] = fx
+            booked = next((tuple(c.layers) for c in self.inst.components if c.id == cid), None)
+            if booked is not None and booked != tuple(fx.layers):
+                # the plan inserts the component when its booked layers are placed
+                self.warnings.append(
+                    f"component {cid}: the plan books layers {booked[0] + 1}-{booked[1] + 1}, its fixture "
+                    f"crosses layers {fx.layers[0] + 1}-{fx.layers[1] + 1}")
             for k, poly in fx.cutouts.items():
                 self.cutouts[k].append(poly)
 
@@ -520,11 +561,11 @@ class _Builder:
         n = len(inst.layers)
         for k, layer in enumerate(inst.layers):
             holes = self.sheet_holes[k] + self.cutouts[k]
-            geom = self.R.difference(self.cav[k])
+            plain = self.R.difference(self.cav[k])
+            geom = plain
             extra_holes = unary_union(holes + [self.slot_geom]) if (holes or self.slots) else Polygon()
             if not extra_holes.is_empty:
                 geom = geom.difference(extra_holes)
-            plain = self.R.difference(self.cav[k])
             holes_area = plain.area - geom.area
             # the solid has true circles: count a vent wholly in the sheet as pi r^2
             for c in self.sheet_holes[k]:
@@ -535,20 +576,29 @@ class _Builder:
             hole_tools = self.sheet_hole_faces[k] + self.slot_faces + \
                 [S.polygon_face(c) for c in self.cutouts[k]]
             face_pieces = []
+            fast = None if exact or islands else \
+                _faces_with_vents(pieces, self.sheet_holes[k], self.sheet_hole_circles[k])
             try:
-                if islands:
-                    res = S.compound(S.faces_of(S.cut(r_face, faces)) + islands)
-                    res = S.cut(res, hole_tools)
+                if fast is not None:
+                    # straight cavity edges: the polygons are the profile, bar
+                    # the vents, which become true circles without a boolean
+                    face_pieces = fast
                 else:
-                    res = S.cut(r_face, faces + hole_tools)
-                res = S.unify(res)
-                # slivers between an exact edge and its polygon neighbour are
-                # thinner than anything the laser can cut: they are cavity
-                face_pieces = [f for f in S.faces_of(res) if not _sliver_face(f, o.min_feature)]
+                    if islands:
+                        res = S.compound(S.faces_of(S.cut(r_face, faces)) + islands)
+                        res = S.cut(res, hole_tools)
+                    else:
+                        res = S.cut(r_face, faces + hole_tools)
+                    res = S.unify(res)
+                    # slivers between an exact edge and its polygon neighbour are
+                    # thinner than anything the laser can cut: they are cavity
+                    face_pieces = [f for f in S.faces_of(res) if not _sliver_face(f, o.min_feature)]
             except Exception:
                 face_pieces = []
             matched = {}
-            if len(face_pieces) == len(pieces):
+            if fast is not None:
+                matched = dict(enumerate(fast))      # made from the pieces, in their order
+            elif len(face_pieces) == len(pieces):
                 used = set()
                 for f in face_pieces:
                     i, d = _same_piece(f, pieces, used)
@@ -738,7 +788,10 @@ class _Builder:
             prof = rect.difference(unary_union(lost)) if lost else rect
             if panel == "base" and self.slots:
                 prof = prof.difference(self.slot_geom)
-            prof = _largest(prof)
+            # on a micrometre grid: a finger cell a rounding error inside the
+            # edge would be a hole touching the outline, an invalid face
+            import shapely
+            prof = _largest(shapely.set_precision(prof, 1e-6))
             solid, _ = S.axis_plate(prof, plane, at, thick)
             face = S.polygon_face(prof)     # the flat profile the laser cuts
             label = L.box_label(panel)

@@ -5,6 +5,7 @@ and FreeCAD show the part ids. STL: binary, meshed to a fixed deflection.
 """
 
 import os
+import re
 
 from OCP.BRepMesh import BRepMesh_IncrementalMesh
 from OCP.IFSelect import IFSelect_RetDone
@@ -73,10 +74,90 @@ def _write_step(items, path, name):
     writer.SetColorMode(True)
     Interface_Static.SetCVal_s("write.step.schema", "AP214")
     Interface_Static.SetCVal_s("write.step.unit", "MM")
-    if not writer.Transfer(doc, STEPControl_AsIs):
-        raise RuntimeError("STEP transfer failed")
+    # no p-curves: readers rebuild a face's 2D curves from its edges and
+    # surface; they were 60% of the file and half the writing time
+    pcurves = Interface_Static.IVal_s("write.surfacecurve.mode")
+    Interface_Static.SetIVal_s("write.surfacecurve.mode", 0)
+    try:
+        if not writer.Transfer(doc, STEPControl_AsIs):
+            raise RuntimeError("STEP transfer failed")
+    finally:
+        Interface_Static.SetIVal_s("write.surfacecurve.mode", pcurves)
+    # a fixed time stamp and name: the same mold gives the same bytes
+    from OCP.APIHeaderSection import APIHeaderSection_MakeHeader
+    from OCP.TCollection import TCollection_HAsciiString
+    head = APIHeaderSection_MakeHeader(writer.ChangeWriter().Model())
+    head.SetTimeStamp(TCollection_HAsciiString("2000-01-01T00:00:00"))
+    head.SetName(TCollection_HAsciiString(name))
     if writer.Write(str(path)) != IFSelect_RetDone:
         raise RuntimeError(f"cannot write STEP file {path}")
+    _canonical_styles(str(path))
+
+
+_STYLE_TYPES = {"MECHANICAL_DESIGN_GEOMETRIC_PRESENTATION_REPRESENTATION", "STYLED_ITEM",
+                "PRESENTATION_STYLE_ASSIGNMENT", "SURFACE_STYLE_USAGE", "SURFACE_SIDE_STYLE",
+                "SURFACE_STYLE_FILL_AREA", "FILL_AREA_STYLE", "FILL_AREA_STYLE_COLOUR",
+                "COLOUR_RGB", "DRAUGHTING_PRE_DEFINED_COLOUR"}
+_ENTITY = re.compile(r"#(\d+) = ([A-Z_0-9]+)(\(.*?\));\n", re.S)
+_REF = re.compile(r"#(\d+)")
+
+
+def _canonical_styles(path):
+    """OCCT writes the colour styles in the order of a map keyed by memory
+    addresses, so two runs differ there. Renumber that trailing block in a
+    fixed order (by the geometry each style points at); anything else in
+    it and the file is left as written."""
+    with open(path, "r", encoding="latin-1", newline="") as f:
+        text = f.read()
+    start = text.find("= MECHANICAL_DESIGN_GEOMETRIC_PRESENTATION_REPRESENTATION(")
+    if start < 0:
+        return
+    start = text.rfind("\n", 0, start) + 1
+    end = text.find("ENDSEC;", start)
+    block = text[start:end]
+    ents, order = {}, []
+    pos = 0
+    for m in _ENTITY.finditer(block):
+        if m.start() != pos or m.group(2) not in _STYLE_TYPES or "'" in m.group(3).replace("''", "").replace("'color'", ""):
+            return
+        pos = m.end()
+        i = int(m.group(1))
+        ents[i] = m.group(2) + m.group(3)
+        order.append(i)
+    if pos != len(block) or not ents:
+        return
+
+    def walk(i, seen, out, outside):
+        if i in seen:
+            return
+        seen.add(i)
+        out.append(i)
+        for r in _REF.findall(ents[i]):
+            r = int(r)
+            if r in ents:
+                walk(r, seen, out, outside)
+            else:
+                outside.append(r)
+
+    tops = []
+    for i in order:
+        if ents[i].startswith("MECHANICAL_DESIGN_GEOMETRIC_PRESENTATION_REPRESENTATION"):
+            nodes, outside = [], []
+            walk(i, set(), nodes, outside)
+            tops.append((outside, [ents[n] for n in nodes if ents[n].startswith("COLOUR_RGB")], i))
+    tops.sort()
+    seen, visit = set(), []
+    for _, _, i in tops:
+        walk(i, seen, visit, [])
+    if len(visit) != len(ents):
+        return
+    new = dict(zip(visit, sorted(ents)))
+    out = []
+    for i in visit:
+        body = _REF.sub(lambda m: "#%d" % new.get(int(m.group(1)), int(m.group(1))), ents[i])
+        out.append(f"#{new[i]} = {body};\n")
+    with open(path, "w", encoding="latin-1", newline="") as f:
+        f.write(text[:start] + "".join(out) + text[end:])
 
 
 def write_stl(shape, path, deflection=0.05, angle=0.3):

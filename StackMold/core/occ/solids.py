@@ -158,14 +158,19 @@ def _ring_wire(coords, z=0.0):
     return mp.Wire()
 
 
-def polygon_face(poly, z=0.0):
-    """Planar face of a shapely Polygon (holes kept) in the plane z."""
+def polygon_face(poly, z=0.0, circles=()):
+    """Planar face of a shapely Polygon (holes kept) in the plane z, with
+    extra round holes `circles` [(x, y, r)] inside it, clear of its rings."""
     from shapely.geometry.polygon import orient
     poly = orient(poly, 1.0)
     plane = gp_Pln(gp_Pnt(0, 0, z), gp_Dir(0, 0, 1))
     mf = BRepBuilderAPI_MakeFace(plane, _ring_wire(poly.exterior.coords, z), True)
     for ring in poly.interiors:
         mf.Add(_ring_wire(ring.coords, z))
+    for x, y, r in circles:
+        circ = gp_Circ(gp_Ax2(gp_Pnt(x, y, z), gp_Dir(0, 0, 1)), r)
+        wire = BRepBuilderAPI_MakeWire(BRepBuilderAPI_MakeEdge(circ).Edge()).Wire()
+        mf.Add(TopoDS.Wire_s(wire.Reversed()))     # holes run clockwise
     face = mf.Face()
     # a valid shapely polygon, oriented, gives a valid face as it is
     return face if poly.is_valid else _fixed(face)
@@ -379,6 +384,43 @@ def offset_face_wires(face, distance):
     return wires or None
 
 
+def straight_rings(face):
+    """The face as (outer ring, [hole rings], [(center, r) round holes]) in
+    xy when every edge is a straight line, bar holes that are one whole
+    circle; None otherwise (arcs, splines, or a round outline)."""
+    outer = BRepTools.OuterWire_s(face)
+    out, holes, circles = None, [], []
+    for w in _wires(face):
+        w = TopoDS.Wire_s(w)
+        curves = []
+        exp = BRepTools_WireExplorer(w)
+        while exp.More():
+            edge = exp.Current()
+            if not BRep_Tool.Degenerated_s(edge):
+                curves.append((BRepAdaptor_Curve(edge), edge.Orientation() == TopAbs_REVERSED))
+            exp.Next()
+        if len(curves) == 1 and curves[0][0].GetType() == GeomAbs_Circle and not w.IsSame(outer):
+            c = curves[0][0]
+            if abs(c.LastParameter() - c.FirstParameter() - 2 * math.pi) > 1e-9:
+                return None
+            circles.append((_xy(c.Circle().Location()), c.Circle().Radius()))
+            continue
+        ring = []
+        for c, rev in curves:
+            if c.GetType() != GeomAbs_Line:
+                return None
+            ring.append(_xy(c.Value(c.LastParameter() if rev else c.FirstParameter())))
+        if len(ring) < 3:
+            return None
+        if w.IsSame(outer):
+            out = ring
+        else:
+            holes.append(ring)
+    if out is None:
+        return None
+    return out, holes, circles
+
+
 def offset_face(face, distance):
     """The face offset in its plane as a face (outer wire + holes), or None."""
     wires = offset_face_wires(face, distance)
@@ -464,11 +506,10 @@ def edge_segments(edge, deflection=0.02):
         a, m, b = _xy(c.Value(u0)), _xy(c.Value(0.5 * (u0 + u1))), _xy(c.Value(u1))
         if rev:
             a, b = b, a
+        # a is already the start in the wire's direction, and the midpoint
+        # lies within half a turn of it: the turn from a to m is the sense
         cross = (a[0] - ctr[0]) * (m[1] - ctr[1]) - (a[1] - ctr[1]) * (m[0] - ctr[0])
-        ccw = cross > 0
-        if rev:
-            ccw = not ccw
-        return [("arc", ctr, r, a, b, ccw)]
+        return [("arc", ctr, r, a, b, cross > 0)]
     disc = GCPnts_QuasiUniformDeflection(c, deflection, u0, u1)
     pts = [_xy(disc.Value(i)) for i in range(1, disc.NbPoints() + 1)] if disc.IsDone() else \
         [_xy(c.Value(u0)), _xy(c.Value(u1))]
