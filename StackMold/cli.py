@@ -75,6 +75,10 @@ def _add_build_options(p):
     p.add_argument("--insert", action="append", default=[], metavar="PART:FACES",
                    help="reproduce faces of B-rep part PART smoothly with a 3D-printed insert (FACES as for "
                         "--brush); written as STL for flexible filament")
+    p.add_argument("--no-step", action="store_true",
+                   help="skip the STEP assembly (the slowest output; the laser files do not need it)")
+    p.add_argument("--all-stl", action="store_true",
+                   help="also write an STL of every part, for printing the mold without a laser")
     p.add_argument("--preset", metavar="NAME", help="SVG colour preset of your laser software (default: red cut, blue engrave)")
 
 
@@ -268,7 +272,8 @@ def _build(args, layered, opts):
     mold = pipeline.make_parts(plan, layered, opts, progress, high_fidelity=_inserts(args, layered))
     for w in mold.insert_notes:
         print(f"warning: {w}", file=sys.stderr)
-    result = pipeline.write_outputs(mold, plan, opts, args.out, progress)
+    result = pipeline.write_outputs(mold, plan, opts, args.out, progress,
+                                    step=not args.no_step, all_stl=args.all_stl)
     print(describe_plan(plan))
     print(f"\nmold written to {os.path.abspath(args.out)} in {time.perf_counter() - _START[0]:.1f} s:")
     for f in getattr(result, "files", []):

@@ -156,6 +156,8 @@ def make_parts(plan_, layered, options=Options(), progress=NULL, high_fidelity=(
     return mold
 
 
-def write_outputs(mold, plan_, options, out_dir, progress=NULL):
+def write_outputs(mold, plan_, options, out_dir, progress=NULL, step=True, all_stl=False):
+    """Laser SVG/DXF, print STL, the STEP assembly (unless step=False), the
+    manual, plan.json and report.json into out_dir, replaced only when complete."""
     from .fabrication import outputs
-    return outputs.write_outputs(mold, plan_, options.checked(), out_dir, progress)
+    return outputs.write_outputs(mold, plan_, options.checked(), out_dir, progress, all_stl=all_stl, step=step)

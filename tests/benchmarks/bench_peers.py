@@ -512,7 +512,18 @@ def end_to_end(meshes, args):
             t_sm = float("nan")
     rows.append(f"| StackMold | {what} | {fmt_s(t_sm)} | {_count(sm_out, '.svg')} SVG, "
                 f"{_count(sm_out, '.dxf')} DXF, {_count(sm_out, '.stl')} STL |")
+    t_lean = float("nan")
     if what.startswith("build"):
+        # like for like with Lamina's run: plan, exact sheets, nested laser files (no STEP assembly)
+        lean_out = root / "stackmold-laser"
+        cmd = [sys.executable, "-m", "StackMold", "build", f"{stl}:resin_black", "--thickness", str(THICKNESS),
+               "--repair", "--no-step", "--out", str(lean_out)]
+        t_lean, err = _wall(cmd, REPO)
+        rows.append(f"| StackMold | build --no-step: slice, plan, verify, exact parts, SVG/DXF, manual | "
+                    f"{fmt_s(t_lean) if not err else 'failed: ' + err} | {_count(lean_out, '.svg')} SVG, "
+                    f"{_count(lean_out, '.dxf')} DXF |")
+        if err:
+            t_lean = float("nan")
         cmd = [sys.executable, "-m", "StackMold", "plan", f"{stl}:resin_black", "--thickness", str(THICKNESS),
                "--repair", "--json", str(root / "plan.json")]
         t_plan, err = _wall(cmd, REPO)
@@ -544,9 +555,11 @@ def end_to_end(meshes, args):
         rows.append("| Lamina | - | - | - |")
         notes.append(f"Lamina: peer unavailable: {why}")
     out += rows + [""]
-    out.append(f"- speed-up of StackMold (build) vs Lamina: {ratio(t_lam, t_sm)} (target >= {TARGET_E2E:g}x: "
-               f"{'met' if t_lam == t_lam and t_sm == t_sm and t_lam / t_sm >= TARGET_E2E else 'not met'}); "
-               "StackMold writes more than Lamina here (DXF, STEP assembly, manual besides the SVG sheets)")
+    out.append(f"- speed-up of StackMold (build --no-step: plan, exact sheets, nested SVG) vs Lamina: "
+               f"{ratio(t_lam, t_lean)} (target >= {TARGET_E2E:g}x: "
+               f"{'met' if t_lam == t_lam and t_lean == t_lean and t_lam / t_lean >= TARGET_E2E else 'not met'})")
+    out.append(f"- speed-up of the full StackMold build (adds the STEP assembly) vs Lamina: {ratio(t_lam, t_sm)}; "
+               "StackMold writes more than Lamina here (DXF, manual and STEP besides the SVG sheets)")
     if lam_py and t_lam == t_lam:
         info = _lamina_info(lam)
         if info:
