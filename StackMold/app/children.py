@@ -1,5 +1,6 @@
 """The planner's children: one Part feature per mold part (sheet, prop,
-bracket, box panel, insert, dissolvable fill), and the fixtures.
+bracket, box panel, insert, dissolvable fill), the fixtures, and the cast
+preview (one solid per material, beside the source parts).
 
 A child's label is the id engraved on the part, its colour the material's
 (sheets in the stock colour). Children link to their planner, so FreeCAD
@@ -14,6 +15,7 @@ from . import convert
 
 PART_TYPE = "StackMold::MoldPart"
 FIXTURE_TYPE = "StackMold::Fixture"
+PREVIEW_TYPE = "StackMold::Preview"
 
 # kind -> (group role, object name stem). Children of one stem form a pool:
 # a spare child is reused for a new part id before a new object is made.
@@ -27,9 +29,9 @@ KINDS = {
     "dissolvable": ("Fills", "Fill"),
 }
 OTHER = ("Parts", "MoldPart")
-GROUP_ROLES = ("Sheets", "Props", "Brackets", "Box", "Fixtures", "Inserts", "Fills")
+GROUP_ROLES = ("Sheets", "Props", "Brackets", "Box", "Fixtures", "Inserts", "Fills", "Preview")
 ICONS = {"sheet": "Sheet", "prop": "Prop", "bracket": "Bracket", "box_base": "Box", "box_wall": "Box",
-         "insert": "Insert", "dissolvable": "Fill", "fixture": "Fixture"}
+         "insert": "Insert", "dissolvable": "Fill", "fixture": "Fixture", "preview": "Preview"}
 
 # Fixture dimension properties -> ComponentSpec.dims keys of the component
 # library (core/components.py: w x d x h boxes, d x h cylinders, h along the
@@ -81,8 +83,12 @@ def is_fixture(obj):
     return _proxy_type(obj) == FIXTURE_TYPE
 
 
+def is_preview(obj):
+    return _proxy_type(obj) == PREVIEW_TYPE
+
+
 def is_mold_child(obj):
-    return _proxy_type(obj) in (PART_TYPE, FIXTURE_TYPE)
+    return _proxy_type(obj) in (PART_TYPE, FIXTURE_TYPE, PREVIEW_TYPE)
 
 
 def is_group(obj):
@@ -195,6 +201,67 @@ def _color(obj):
             obj.ViewObject.ShapeColor = convert.color_tuple(obj.Color)
         except Exception:
             pass
+
+
+class PreviewSolid:
+    """Proxy of a preview child (Part::FeaturePython): the cast object of
+    one material as this mold makes it, stair-stepped, beside the source
+    parts. Its shape comes from the planner's result like the parts'."""
+
+    Type = PREVIEW_TYPE
+
+    def __init__(self, obj):
+        obj.Proxy = self
+        self._ensure_properties(obj)
+
+    @staticmethod
+    def _ensure_properties(obj):
+        _ensure_common(obj)
+        for name, ptype, tip in (
+                ("PreviewId", "App::PropertyString", "Id of the preview solid (one per material)"),
+                ("Kind", "App::PropertyString", "Always 'preview'"),
+                ("Material", "App::PropertyString", "Material of this part of the cast object"),
+                ("Color", "App::PropertyString", "Display colour (#rrggbb)")):
+            if _add(obj, name, ptype, "StackMold", tip, _OUT):
+                obj.setEditorMode(name, 1)
+
+    def __getstate__(self):
+        return {"type": PREVIEW_TYPE}
+
+    def __setstate__(self, state):
+        return None
+
+    dumps = __getstate__
+    loads = __setstate__
+
+    def onDocumentRestored(self, obj):
+        self._ensure_properties(obj)
+        _restore_view(obj)
+
+    def execute(self, obj):
+        planner = obj.Planner
+        result = planner.Proxy.result(planner) if planner is not None and hasattr(planner, "Proxy") else None
+        if result is None or obj.Stale:
+            return
+        entry = result.preview.get(obj.PreviewId)
+        if entry is not None:
+            _describe_preview(obj, entry.part)
+            _apply(obj, entry, result.placement)
+
+
+def _describe_preview(obj, part):
+    values = {"PreviewId": part.id, "Kind": "preview", "Material": part.material, "Color": part.color}
+    for k, v in values.items():
+        if getattr(obj, k) != v:
+            setattr(obj, k, v)
+    label = f"Preview {part.material}"
+    if obj.Label != label and not obj.Label.startswith(label):
+        obj.Label = label
+    _color(obj)
+
+
+def previews_of(planner):
+    return [o for o in planner.InList if is_preview(o) and not o.Stale]
 
 
 class Fixture:
@@ -353,6 +420,36 @@ def sync(planner, result):
             g = groups["Fixtures"]
             if fx not in g.Group:
                 g.addObject(fx)
+    _sync_previews(planner, result, groups["Preview"])
+
+
+def _sync_previews(planner, result, group):
+    """One preview child per entry of result.preview (none when the planner's
+    ShowPreview is off), matched by id, spares reused, the rest marked stale."""
+    have = sorted(previews_of(planner), key=lambda o: o.Name)
+    want = list(result.preview.values())
+    want_ids = {e.part.id for e in want}
+    matched = {o.PreviewId: o for o in have if o.PreviewId in want_ids}
+    spare = [o for o in have if o.PreviewId not in matched]
+    for e in want:
+        obj = matched.get(e.part.id)
+        if obj is None:
+            obj = spare.pop(0) if spare else _new_preview(planner)
+        _describe_preview(obj, e.part)
+        _apply(obj, e, result.placement)
+        if obj not in group.Group:
+            group.addObject(obj)
+    for o in spare:
+        group.removeObject(o)
+        o.Stale = True
+
+
+def _new_preview(planner):
+    obj = planner.Document.addObject("Part::FeaturePython", "Preview")
+    PreviewSolid(obj)
+    obj.Planner = planner
+    _attach_view(obj)
+    return obj
 
 
 def _new_part(doc, planner, stem):

@@ -172,7 +172,9 @@ def export_stl(planner, folder):
 
 
 def _mold_objects(planner):
-    objs = [o for o in planner.InList if children.is_mold_child(o) and not o.Shape.isNull()]
+    # The preview is not a part to make: it stays out of the mold's files.
+    objs = [o for o in planner.InList if children.is_mold_child(o) and not children.is_preview(o)
+            and not o.Shape.isNull()]
     return sorted(objs, key=lambda o: o.Label)
 
 

@@ -6,7 +6,8 @@ high-fidelity faces, the fixtures that link to it, and the mold parameters
 calls the core once with all of them, keeps the result in memory, writes the
 read-only outputs (counts, plan JSON, plan text, status) and brings its
 children (sheets, props, brackets, box panels, inserts, fills) in line with
-the result. The children take their shapes from that result in their own
+the result, plus the cast preview (the stair-stepped object per material,
+beside the mold) and its deviation from the original. The children take their shapes from that result in their own
 execute(), which FreeCAD runs after the planner because they link to it.
 
 Adding and removing children, as FreeCAD 0.20.2 behaves (headless and GUI):
@@ -117,6 +118,10 @@ OUTPUT_PROPERTIES = (
     ("Warnings", "App::PropertyStringList", "Warnings from slicing (thin slivers, split layers...)"),
     ("MoldPlacement", "App::PropertyPlacement", "Where the mold frame (cast direction up) sits in the document"),
     ("ExportFolder", "App::PropertyString", "Folder of the last export"),
+    ("MaxDeviation", "App::PropertyLength",
+     "Largest distance between the original surface and the stair-stepped cast"),
+    ("MeanDeviation", "App::PropertyLength", "Mean distance between the original surface and the cast"),
+    ("DeviationAt", "App::PropertyVector", "Where the largest deviation is, in the document frame"),
 )
 
 OPTION_FOR = {p[0]: p[3] for p in OPTION_PROPERTIES}
@@ -153,6 +158,9 @@ def _ensure_properties(obj):
     for name, ptype, tip in OUTPUT_PROPERTIES:
         if _add(obj, name, ptype, "Result", tip, _OUT):
             obj.setEditorMode(name, 1)
+    if _add(obj, "ShowPreview", "App::PropertyBool", "Preview",
+            "Show the cast object as it comes out of this mold, beside the source parts"):
+        obj.ShowPreview = True
     if _add(obj, "PartNames", "App::PropertyStringList", "Input",
             "Names of the parts the Materials list was written for", _OUT):
         obj.setEditorMode("PartNames", 2)
@@ -303,6 +311,15 @@ def _fixture_dims(fx):
 # ---------------------------------------------------------------- result
 
 @dataclass
+class PreviewPart:
+    """What a preview child shows: the cast object of one material."""
+    id: str
+    material: str
+    color: str
+    volume: float
+
+
+@dataclass
 class PartEntry:
     part: object        # fabrication MoldPart
     brep: str
@@ -318,6 +335,8 @@ class Result:
     verified: object
     placement: object           # FreeCAD.Placement, mold frame -> document
     parts: dict                 # part id -> PartEntry (ordered as the core gave them)
+    preview: dict = field(default_factory=dict)   # preview id -> PartEntry (cast object per material)
+    deviation: object = None    # core.preview.Deviation, mold frame
     plan_seconds: float = 0.0
     timings: dict = field(default_factory=dict)   # seconds per stage of the last recompute
     notes: list = field(default_factory=list)     # what the user should know beyond warnings
@@ -350,6 +369,8 @@ class _Cache:
         self.layered_key = self.plan_key = None
         self.layered = self.plan = None
         self.plan_seconds = 0.0
+        self.preview_key = self.deviation_key = None
+        self.preview = self.deviation = None
 
 
 def _key(*items):
@@ -388,9 +409,11 @@ class FreeCADProgress(Progress):
             self.bar = None
 
 
-def compute(inputs, cache=None, progress=None):
+def compute(inputs, cache=None, progress=None, preview=True):
     """Run the core on the inputs; reuse the cache's slicing and plan when
-    their inputs did not change. Result.timings holds seconds per stage."""
+    their inputs did not change. Result.timings holds seconds per stage.
+    `preview`: also build the cast preview solids (the deviation is always
+    measured)."""
     cache = cache or _Cache()
     progress = progress or FreeCADProgress()
     opts = inputs.options.checked()
@@ -437,9 +460,34 @@ def compute(inputs, cache=None, progress=None):
     lap("brep")
     placement = convert.mold_placement(layered.rotation, layered.translation)
     res = Result(layered, plan, mold, opts, verified, placement, parts, cache.plan_seconds)
+    res.deviation, res.preview = _preview(layered, lkey, inputs.high_fidelity, cache, preview)
+    lap("preview")
     res.timings = timings
     res.notes = notes
     return res
+
+
+def _preview(layered, lkey, high_fidelity, cache, with_solids):
+    """(deviation, {id: PartEntry}) of the layered instance, from the cache
+    when the slicing did not change."""
+    from ..core import preview as pv
+    dkey = _key(lkey, high_fidelity)
+    if cache.deviation_key != dkey or cache.deviation is None:
+        cache.deviation = pv.deviation(layered, high_fidelity)
+        cache.deviation_key = dkey
+    if not with_solids:
+        return cache.deviation, {}
+    if cache.preview_key != lkey or cache.preview is None:
+        from ..core.occ import preview_solids as ps
+        dx = pv.beside_offset(layered)
+        entries = {}
+        for mat, color, shape in pv.cast_solids(layered):
+            shape = ps.translated(shape, dx)
+            text = ps.to_brep(shape)
+            pid = f"preview:{mat}"
+            entries[pid] = PartEntry(PreviewPart(pid, mat, color, ps.volume(shape)), text, convert.digest(text))
+        cache.preview, cache.preview_key = entries, lkey
+    return cache.deviation, cache.preview
 
 
 # ---------------------------------------------------------------- proxy
@@ -493,7 +541,7 @@ class Planner:
         try:
             inputs = gather_inputs(obj)
             t_inputs = time.perf_counter() - t0
-            result = compute(inputs, self._cache)
+            result = compute(inputs, self._cache, preview=bool(getattr(obj, "ShowPreview", True)))
         except StackMoldError as exc:
             # Keep the last good result and children; say what to do.
             obj.Status = f"Planning failed: {exc}"
@@ -551,6 +599,13 @@ def publish(obj, result):
         status += "; verified" if v.ok else f"; VERIFICATION FAILED at step {v.step}: {v.reason}"
     if obj.Warnings:
         status += f"; {len(obj.Warnings)} warning(s)"
+    dev = result.deviation
+    if dev is not None:
+        at = result.placement.multVec(FreeCAD.Vector(*dev.where))
+        obj.MaxDeviation = dev.max_mm
+        obj.MeanDeviation = dev.mean_mm
+        obj.DeviationAt = at
+        status += f"; largest deviation {dev.max_mm:.2f} mm at ({at.x:.1f}, {at.y:.1f}, {at.z:.1f})"
     for note in result.notes:
         status += f"; {note}"
     obj.Status = status

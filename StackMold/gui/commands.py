@@ -137,6 +137,14 @@ def plan(planner):
     return planner
 
 
+def toggle_preview(planner):
+    """Switch the cast preview on or off (ShowPreview) and recompute: off
+    removes the preview solids, on builds them from the current result."""
+    planner.ShowPreview = not planner.ShowPreview
+    planner.Document.recompute()
+    return planner.ShowPreview
+
+
 def failed(planner):
     return planner.Status.startswith(("Planning failed", "Internal error"))
 
@@ -324,6 +332,22 @@ class StepPlayer(_Command):
             _report("Step through the plan", exc)
 
 
+class Preview(_Command):
+    name, icon, menu = "StackMold_Preview", "Preview", "Show or hide the cast preview"
+    tip = ("The object as this mold casts it (stair-stepped, in its materials' colours) beside the "
+           "original, with the largest deviation in the status; follows thickness and direction")
+
+    def IsActive(self):
+        return selected_planner() is not None
+
+    def Activated(self):
+        planner = selected_planner()
+        on = _transaction(planner.Document, "Toggle cast preview", toggle_preview, planner)
+        if on and not failed(planner):
+            Gui.getMainWindow().statusBar().showMessage(
+                f"StackMold: largest deviation {planner.MaxDeviation.Value:.2f} mm", 10000)
+
+
 def _choose_folder(title, planner):
     QtGui = _qt()
     start = planner.ExportFolder or os.path.dirname(planner.Document.FileName or "") or os.path.expanduser("~")
@@ -408,7 +432,7 @@ class Preferences(_Command):
         Gui.showPreferences("StackMold")
 
 
-COMMANDS = (NewMold, AssignMaterial, BrushMaterial, AddComponent, HighFidelity, Plan, StepPlayer,
+COMMANDS = (NewMold, AssignMaterial, BrushMaterial, AddComponent, HighFidelity, Plan, Preview, StepPlayer,
             ExportLaser, ExportSTL, ExportSTEP, OpenManual, Preferences)
 TOOLBAR = [c.name for c in COMMANDS if c is not Preferences]
 MENU = [c.name for c in COMMANDS]

@@ -133,6 +133,8 @@ class StepPlayer:
             return False        # drawn as cast material when it is cast
         if kind == "box_wall":
             return False        # the walls would hide the stack
+        if kind == "preview":
+            return False        # the finished object is not part of the steps
         return True
 
     def description(self, index):

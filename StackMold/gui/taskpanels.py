@@ -1,6 +1,10 @@
-"""Task panels: the planner (parts and materials, mold parameters, status)
-and a fixture (component kind, size, position). OK applies the values as
-one undo step and recomputes; Cancel leaves the object as it was."""
+"""Task panels: the planner (parts and materials, mold parameters, cast
+preview and its deviation, status) and a fixture (component kind, size,
+position). OK applies the values as one undo step and recomputes; Cancel
+leaves the object as it was. The planner panel also has Apply: it
+recomputes and shows the new deviation with the panel still open, so the
+thickness and direction can be chosen by eye (Cancel then puts back the
+values the panel opened with)."""
 
 import FreeCAD
 import FreeCADGui as Gui
@@ -68,32 +72,91 @@ class PlannerTaskPanel:
         fl.addRow("Planning time limit", self.time_limit)
         lay.addWidget(params)
 
-        self.status = QtGui.QLabel(planner.Status or "Not planned yet: press OK to plan.")
+        prev = QtGui.QGroupBox("Cast preview")
+        vl = QtGui.QVBoxLayout(prev)
+        self.show_preview = QtGui.QCheckBox("Show the cast object beside the original")
+        self.show_preview.setChecked(bool(planner.ShowPreview))
+        vl.addWidget(self.show_preview)
+        self.deviation = QtGui.QLabel()
+        self.deviation.setWordWrap(True)
+        vl.addWidget(self.deviation)
+        lay.addWidget(prev)
+
+        self.status = QtGui.QLabel()
         self.status.setWordWrap(True)
         lay.addWidget(self.status)
+        self.original = self._values()
+        self.refresh()
 
-    def accept(self):
+    def _values(self):
         p = self.planner
-        doc = p.Document
-        doc.openTransaction("Edit mold")
+        out = {name: getattr(p, name).Value for name in self.lengths}
+        out.update(Materials=list(p.Materials), CastDirection=FreeCAD.Vector(p.CastDirection),
+                   TimeLimit=float(p.TimeLimit), ShowPreview=bool(p.ShowPreview))
+        return out
+
+    def refresh(self):
+        """Show the planner's status and deviation as they are now."""
+        p = self.planner
+        self.status.setText(p.Status or "Not planned yet: press Apply or OK to plan.")
+        if p.SheetCount and p.MaxDeviation.Value > 0:
+            at = p.DeviationAt
+            self.deviation.setText(f"Largest deviation {p.MaxDeviation.Value:.2f} mm at "
+                                   f"({at.x:.1f}, {at.y:.1f}, {at.z:.1f}), mean {p.MeanDeviation.Value:.2f} mm")
+        else:
+            self.deviation.setText("Deviation: not measured yet")
+
+    def _set(self, values):
+        p = self.planner
+        if list(p.Materials) != values["Materials"]:
+            p.Materials = values["Materials"]
+        for name in self.lengths:
+            if abs(getattr(p, name).Value - values[name]) > 1e-12:
+                setattr(p, name, values[name])
+        if (values["CastDirection"] - p.CastDirection).Length > 1e-12:
+            p.CastDirection = values["CastDirection"]
+        if abs(p.TimeLimit - values["TimeLimit"]) > 1e-12:
+            p.TimeLimit = values["TimeLimit"]
+        if bool(p.ShowPreview) != values["ShowPreview"]:
+            p.ShowPreview = values["ShowPreview"]
+
+    def _form_values(self):
+        out = {name: quantity_value(box) for name, box in self.lengths.items()}
+        out.update(Materials=[c.currentText() for c in self.material_boxes],
+                   CastDirection=FreeCAD.Vector(*[b.value() for b in self.direction]),
+                   TimeLimit=self.time_limit.value(), ShowPreview=self.show_preview.isChecked())
+        return out
+
+    def _commit(self, values, title="Edit mold"):
+        doc = self.planner.Document
+        doc.openTransaction(title)
         try:
-            p.Materials = [c.currentText() for c in self.material_boxes]
-            for name, box in self.lengths.items():
-                v = quantity_value(box)
-                if abs(getattr(p, name).Value - v) > 1e-12:
-                    setattr(p, name, v)
-            d = FreeCAD.Vector(*[b.value() for b in self.direction])
-            if (d - p.CastDirection).Length > 1e-12:
-                p.CastDirection = d
-            if abs(p.TimeLimit - self.time_limit.value()) > 1e-12:
-                p.TimeLimit = self.time_limit.value()
+            self._set(values)
             doc.recompute()
         finally:
             doc.commitTransaction()
+
+    def apply(self):
+        """Apply and recompute, keeping the panel open."""
+        self._commit(self._form_values())
+        self.refresh()
+
+    def getStandardButtons(self):
+        b = QtGui.QDialogButtonBox
+        return int(b.Ok | b.Apply | b.Cancel)
+
+    def clicked(self, button):
+        if button == int(QtGui.QDialogButtonBox.Apply):
+            self.apply()
+
+    def accept(self):
+        self._commit(self._form_values())
         Gui.ActiveDocument.resetEdit()
         return True
 
     def reject(self):
+        if self._values() != self.original:
+            self._commit(self.original, "Cancel mold edit")
         Gui.ActiveDocument.resetEdit()
         return True
 

@@ -373,3 +373,73 @@ def test_export_writes_build_files(doc, fc, tmp_path):
     assert step.stat().st_size > 1000
     stls = fc.make.export_stl(planner, str(tmp_path / "stl"))
     assert len(stls) == len(mold_parts(planner, fc))
+
+
+def previews(planner, fc):
+    return sorted((o for o in planner.InList if fc.children.is_preview(o)), key=lambda o: o.Material)
+
+
+def test_cast_preview_follows_thickness_and_survives_reopen(doc, fc, tmp_path):
+    planner = fc.make.make_example_mold(doc, "figurine")
+    doc.recompute()
+    check_mold(planner, fc)
+    assert planner.ShowPreview
+    pv = previews(planner, fc)
+    assert [o.Material for o in pv] == ["resin_black", "resin_white"]
+    group = fc.children.groups_of(planner)["Preview"]
+    outline = fc.planfile.loads(planner.PlanJson).instance.outline.bounds
+    for o in pv:
+        assert o in group.Group
+        assert o.Shape.isValid() and len(o.Shape.Solids) == 1 and o.Shape.Volume > 0, o.Label
+        assert o.Color.startswith("#")
+        # Beside the mold (shifted by the outline width + 20 mm in the mold
+        # frame), not on top of the source parts.
+        bb = in_mold_frame(o.Shape, planner).BoundBox
+        assert bb.XMin >= outline[2] + 20 - 1e-6, o.Label
+        assert bb.XMin > max(s.Shape.BoundBox.XMax for s in planner.Parts) + 10
+    # Together the preview solids hold about the source parts' volume.
+    src = sum(s.Shape.Volume for s in planner.Parts)
+    assert sum(o.Shape.Volume for o in pv) == pytest.approx(src, rel=0.15)
+    dev3 = planner.MaxDeviation.Value
+    assert 0 < dev3 < 3.0
+    assert "largest deviation" in planner.Status
+    at = planner.DeviationAt
+
+    planner.SheetThickness = 1.5
+    doc.recompute()
+    check_mold(planner, fc)
+    dev15 = planner.MaxDeviation.Value
+    assert 0 < dev15 < dev3
+    assert planner.DeviationAt != at
+    pv15 = previews(planner, fc)
+    assert [o.Name for o in pv15] == [o.Name for o in pv]     # updated in place
+    assert leftovers(doc) == []
+
+    planner.ShowPreview = False
+    doc.recompute()
+    assert previews(planner, fc) == [] and leftovers(doc) == []
+    assert planner.MaxDeviation.Value == pytest.approx(dev15)   # still measured
+    planner.ShowPreview = True
+    doc.recompute()
+    pv = previews(planner, fc)
+    assert len(pv) == 2 and leftovers(doc) == []
+    saved = {o.Material: (o.Digest, o.Shape.Volume) for o in pv}
+
+    path = str(tmp_path / "preview.FCStd")
+    doc.saveAs(path)
+    name = planner.Name
+    fc.FreeCAD.closeDocument(doc.Name)
+    doc2 = fc.FreeCAD.openDocument(path)
+    try:
+        p2 = doc2.getObject(name)
+        assert {o.Material: (o.Digest, o.Shape.Volume) for o in previews(p2, fc)} == saved
+        assert p2.MaxDeviation.Value == pytest.approx(dev15)
+        p2.touch()
+        doc2.recompute()
+        again = {o.Material: (o.Digest, o.Shape.Volume) for o in previews(p2, fc)}
+        assert again.keys() == saved.keys()
+        for k in saved:
+            assert again[k][0] == saved[k][0]
+        assert leftovers(doc2) == []
+    finally:
+        fc.FreeCAD.closeDocument(doc2.Name)

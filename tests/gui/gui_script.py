@@ -161,6 +161,31 @@ def main():
     tp.accept()
     check("planner panel applies", abs(planner.Margin.Value - 12.0) < 1e-9 and "verified" in planner.Status,
           planner.Status)
+    # Apply keeps the panel open and shows the new deviation; Cancel puts the values back.
+    tp = PlannerTaskPanel(planner)
+    dev3 = planner.MaxDeviation.Value
+    tp.lengths["SheetThickness"].setProperty("rawValue", 1.5)
+    tp.clicked(int(QtGui.QDialogButtonBox.Apply))
+    check("panel apply shows the deviation", planner.SheetThickness.Value == 1.5
+          and planner.MaxDeviation.Value != dev3 and f"{planner.MaxDeviation.Value:.2f} mm" in tp.deviation.text(),
+          (dev3, planner.MaxDeviation.Value, tp.deviation.text()))
+    tp.reject()
+    check("panel cancel restores", planner.SheetThickness.Value == 3.0
+          and abs(planner.MaxDeviation.Value - dev3) < 1e-9, (planner.SheetThickness.Value, planner.Status))
+
+    # The cast preview: one solid per material, switched off and on by the command.
+    previews = [o for o in planner.InList if children.is_preview(o)]
+    check("preview solids", len(previews) == 2 and all(o.Shape.isValid() and o.ViewObject.Visibility
+                                                       for o in previews), [o.Label for o in previews])
+    check("preview colours", all(abs(o.ViewObject.ShapeColor[0] - int(o.Color[1:3], 16) / 255) < 0.01
+                                 for o in previews))
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(doc.Name, planner.Name)
+    check("preview command active", commands.Preview().IsActive())
+    Gui.runCommand("StackMold_Preview")
+    check("preview off", not planner.ShowPreview and not [o for o in planner.InList if children.is_preview(o)])
+    Gui.runCommand("StackMold_Preview")
+    check("preview on", planner.ShowPreview and len([o for o in planner.InList if children.is_preview(o)]) == 2)
 
     # A component at a picked point on the body's front face.
     import Part
