@@ -1,7 +1,7 @@
 """Recompute time of the FreeCAD mold document (headless): the figurine
 planned at 3 mm, then the sheet thickness changed and recomputed.
 
-    .venv/bin/python tests/benchmarks/bench_freecad_recompute.py
+    .venv/bin/python tests/benchmarks/bench_freecad_recompute.py [figurine|headset|turtle|vase|featuretype]
 
 Prints the wall time of each doc.recompute() with the planner's own stage
 split (inputs = BREP text of the source parts; slice; plan; verify; parts =
@@ -31,18 +31,43 @@ def row(label, planner, wall):
           f"children={n:4d}   {split}")
 
 
+SHARED_MODELS = os.path.join(os.path.dirname(ROOT), "shared", "models")
+
+
+def real_model_mold(doc):
+    """featuretype.STEP scaled to 100 mm with its top faces brushed in a
+    second material: a real exact model, about 50 sheets at 2 mm."""
+    import Part
+    from StackMold.core import brushes
+    from StackMold.core.occ import shapes
+    path = os.path.join(SHARED_MODELS, "featuretype.STEP")
+    shape = Part.read(path)   # scale() keeps planes and cylinders exact (transformGeometry would not)
+    bb = shape.BoundBox
+    k = 100.0 / max(bb.XLength, bb.YLength, bb.ZLength)
+    obj = doc.addObject("Part::Feature", "FeatureType")
+    obj.Shape = shape.scale(k)
+    planner = make.make_mold(doc, [(obj, "resin_white")], SheetThickness=2.0)
+    top = max(f.CenterOfMass.z for f in obj.Shape.Faces)
+    faces = [f"Face{i + 1}" for i, f in enumerate(obj.Shape.Faces) if f.CenterOfMass.z > top - 15]
+    make.brush(planner, obj, faces, "silicone_red", depth=3.0)
+    return planner
+
+
 def main():
     name = sys.argv[1] if len(sys.argv) > 1 else "figurine"
     doc = FreeCAD.newDocument("Bench")
     t = time.perf_counter()
-    planner = make.make_example_mold(doc, name)
+    if name == "featuretype":
+        planner = real_model_mold(doc)
+        t0 = 2.0
+    else:
+        planner = make.make_example_mold(doc, name)
+        t0 = 3.0
     print(f"{name}: parts into the document in {time.perf_counter() - t:.2f} s")
-    for label, change in (("first recompute (3 mm)", None),
-                          ("thickness 3 -> 2 mm", ("SheetThickness", 2.0)),
-                          ("thickness 2 -> 3 mm", ("SheetThickness", 3.0)),
-                          ("thickness 3 -> 4 mm", ("SheetThickness", 4.0)),
-                          ("kerf only (no re-slice)", ("Kerf", 0.15)),
-                          ("thickness 4 -> 3 mm", ("SheetThickness", 3.0))):
+    for label, change in ((f"first recompute ({t0:g} mm)", None),
+                          (f"thickness {t0:g} -> 2.5 mm", ("SheetThickness", 2.5)),
+                          (f"thickness 2.5 -> {t0:g} mm", ("SheetThickness", t0)),
+                          ("kerf only (no re-slice)", ("Kerf", 0.15))):
         if change:
             setattr(planner, *change)
         t = time.perf_counter()

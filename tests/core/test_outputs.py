@@ -364,6 +364,16 @@ def test_step_file_is_byte_identical_across_builds(built, tmp_path):
     assert b"2000-01-01T00:00:00" in first[:600]
 
 
+def test_step_writes_in_one_process_agree(built, tmp_path):
+    """FreeCAD exports in-process, again and again: each write must give the same bytes."""
+    from StackMold.core.occ import export
+    plan, mold, o, res = built
+    items = [(p.id, p.shape, p.color) for p in mold.parts]
+    export.write_step(items, tmp_path / "one.step")
+    export.write_step(items, tmp_path / "two.step")
+    assert (tmp_path / "one.step").read_bytes() == (tmp_path / "two.step").read_bytes()
+
+
 def test_step_names_every_part(built):
     plan, mold, o, res = built
     text = open(os.path.join(res.out_dir, "mold.step"), encoding="latin-1").read()

@@ -91,7 +91,24 @@ def _write_step(items, path, name):
     head.SetName(TCollection_HAsciiString(name))
     if writer.Write(str(path)) != IFSelect_RetDone:
         raise RuntimeError(f"cannot write STEP file {path}")
+    _canonical_occurrence_ids(str(path))
     _canonical_styles(str(path))
+
+
+_NAUO = re.compile(r"NEXT_ASSEMBLY_USAGE_OCCURRENCE\('\d+'")
+
+
+def _canonical_occurrence_ids(path):
+    """OCCT numbers assembly occurrences with a counter that lives as long as
+    the process, so a second export from one session (FreeCAD) differs from
+    the first. Number them 1, 2, ... in file order."""
+    with open(path, "r", encoding="latin-1", newline="") as f:
+        text = f.read()
+    n = iter(range(1, 1 << 30))
+    new = _NAUO.sub(lambda m: f"NEXT_ASSEMBLY_USAGE_OCCURRENCE('{next(n)}'", text)
+    if new != text:
+        with open(path, "w", encoding="latin-1", newline="") as f:
+            f.write(new)
 
 
 _STYLE_TYPES = {"MECHANICAL_DESIGN_GEOMETRIC_PRESENTATION_REPRESENTATION", "STYLED_ITEM",

@@ -25,12 +25,30 @@ def layer_prism(faces, z0, z1):
     return _s.prism(list(faces), z0, z1 - z0) if faces else None
 
 
+FUSE_MAX_FACES = 600   # above this a general fuse costs seconds: show the layer solids as they are
+
+
+def _face_count(shape):
+    from OCP.TopExp import TopExp_Explorer
+    from OCP.TopAbs import TopAbs_FACE
+    e, n = TopExp_Explorer(shape, TopAbs_FACE), 0
+    while e.More():
+        n += 1
+        e.Next()
+    return n
+
+
 def fuse_all(shapes):
     """One shape of all the prisms (one general fuse, then merged side faces
-    so a straight wall over several layers is one face)."""
+    so a straight wall over several layers is one face). Past FUSE_MAX_FACES
+    faces (polygonal sections of meshes and brushes) the prisms stay a
+    compound of stacked layer solids: the same cast object on screen, without
+    a fuse that would make every recompute seconds longer."""
     shapes = [s for s in shapes if s is not None]
     if not shapes:
         return None
+    if len(shapes) > 1 and sum(_face_count(s) for s in shapes) > FUSE_MAX_FACES:
+        return _s.compound(shapes)
     if len(shapes) > 1:
         op = BRepAlgoAPI_Fuse()
         args, tools = TopTools_ListOfShape(), TopTools_ListOfShape()
