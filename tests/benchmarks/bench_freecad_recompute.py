@@ -35,8 +35,8 @@ SHARED_MODELS = os.path.join(os.path.dirname(ROOT), "shared", "models")
 
 
 def real_model_mold(doc):
-    """featuretype.STEP scaled to 100 mm with its top faces brushed in a
-    second material: a real exact model, about 50 sheets at 2 mm."""
+    """featuretype.STEP scaled to 100 mm with the faces near one end brushed
+    in a second material: a real exact model, 50 sheets at 2 mm."""
     import Part
     from StackMold.core import brushes
     from StackMold.core.occ import shapes
@@ -46,9 +46,15 @@ def real_model_mold(doc):
     k = 100.0 / max(bb.XLength, bb.YLength, bb.ZLength)
     obj = doc.addObject("Part::Feature", "FeatureType")
     obj.Shape = shape.scale(k)
-    planner = make.make_mold(doc, [(obj, "resin_white")], SheetThickness=2.0)
-    top = max(f.CenterOfMass.z for f in obj.Shape.Faces)
-    faces = [f"Face{i + 1}" for i, f in enumerate(obj.Shape.Faces) if f.CenterOfMass.z > top - 15]
+    # cast along the part's longest side: 100 mm tall, 50 sheets of 2 mm
+    bb = obj.Shape.BoundBox
+    axis = max((bb.XLength, (1, 0, 0)), (bb.YLength, (0, 1, 0)), (bb.ZLength, (0, 0, 1)))[1]
+    planner = make.make_mold(doc, [(obj, "resin_white")], SheetThickness=2.0,
+                             CastDirection=FreeCAD.Vector(*axis))
+    def height(f):
+        return f.CenterOfMass.dot(FreeCAD.Vector(*axis))
+    top = max(height(f) for f in obj.Shape.Faces)
+    faces = [f"Face{i + 1}" for i, f in enumerate(obj.Shape.Faces) if height(f) > top - 15]
     make.brush(planner, obj, faces, "silicone_red", depth=3.0)
     return planner
 
