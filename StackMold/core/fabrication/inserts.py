@@ -102,6 +102,7 @@ def inserts_for_faces(mold, layered, part_index, faces, options=None):
     if getattr(model, "kind", "brep") != "brep" or getattr(model, "shape", None) is None:
         raise StackMoldError(f"part {name} is a mesh: inserts copy exact faces",
                              "load the part as STEP or BREP to make high-fidelity inserts")
-    all_faces = S.faces_of(model.shape)
+    from ..occ.shapes import face_list
+    all_faces = face_list(model.shape)   # FreeCAD's Face1, Face2, ... order, as the user picked them
     chosen = [all_faces[_face_index(f, len(all_faces), name)] for f in faces]
     return make_insert_parts(mold, layered.instance, [chosen])

@@ -63,12 +63,8 @@ def faces_of(shape):
 
 
 def solids_of(shape):
-    out = []
-    exp = TopExp_Explorer(shape, TopAbs_SOLID)
-    while exp.More():
-        out.append(TopoDS.Solid_s(exp.Current()))
-        exp.Next()
-    return out
+    from .shapes import solid_list
+    return solid_list(shape)
 
 
 def compound(shapes):
