@@ -22,7 +22,18 @@ from test_fabrication import hand_plan, circle_plan
 SVGNS = "{http://www.w3.org/2000/svg}"
 
 
+def assert_same_bytes(a, b):
+    """Byte equality with a short report (pytest's own diff of megabytes takes minutes)."""
+    if a == b:
+        return
+    la, lb = a.splitlines(), b.splitlines()
+    i = next((k for k, (x, y) in enumerate(zip(la, lb)) if x != y), min(len(la), len(lb)))
+    raise AssertionError(f"files differ first at line {i + 1}: "
+                         f"{la[i][:200] if i < len(la) else b'<end>'!r} != {lb[i][:200] if i < len(lb) else b'<end>'!r}")
+
+
 @pytest.fixture(scope="module")
+
 def built(tmp_path_factory):
     plan, lay = hand_plan()
     o = Options()
@@ -360,7 +371,7 @@ def test_step_file_is_byte_identical_across_builds(built, tmp_path):
     plan, mold, o, res = built
     export.write_step([(p.id, p.shape, p.color) for p in mold.parts], tmp_path / "again.step")
     first = open(os.path.join(res.out_dir, "mold.step"), "rb").read()
-    assert first == (tmp_path / "again.step").read_bytes()
+    assert_same_bytes(first, (tmp_path / "again.step").read_bytes())
     assert b"2000-01-01T00:00:00" in first[:600]
 
 
@@ -371,7 +382,7 @@ def test_step_writes_in_one_process_agree(built, tmp_path):
     items = [(p.id, p.shape, p.color) for p in mold.parts]
     export.write_step(items, tmp_path / "one.step")
     export.write_step(items, tmp_path / "two.step")
-    assert (tmp_path / "one.step").read_bytes() == (tmp_path / "two.step").read_bytes()
+    assert_same_bytes((tmp_path / "one.step").read_bytes(), (tmp_path / "two.step").read_bytes())
 
 
 def test_step_names_every_part(built):

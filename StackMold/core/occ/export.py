@@ -95,17 +95,18 @@ def _write_step(items, path, name):
     _canonical_styles(str(path))
 
 
-_NAUO = re.compile(r"NEXT_ASSEMBLY_USAGE_OCCURRENCE\('\d+'")
+_NAUO = re.compile(r"(#\d+ = NEXT_ASSEMBLY_USAGE_OCCURRENCE\()'\d+'(.*?\);)", re.S)
 
 
 def _canonical_occurrence_ids(path):
     """OCCT numbers assembly occurrences with a counter that lives as long as
     the process, so a second export from one session (FreeCAD) differs from
-    the first. Number them 1, 2, ... in file order."""
+    the first, in the id and in where the writer wrapped the line. Number
+    them 1, 2, ... in file order, each entity on one line."""
     with open(path, "r", encoding="latin-1", newline="") as f:
         text = f.read()
     n = iter(range(1, 1 << 30))
-    new = _NAUO.sub(lambda m: f"NEXT_ASSEMBLY_USAGE_OCCURRENCE('{next(n)}'", text)
+    new = _NAUO.sub(lambda m: f"{m.group(1)}'{next(n)}'" + re.sub(r"\n\s*", "", m.group(2)), text)
     if new != text:
         with open(path, "w", encoding="latin-1", newline="") as f:
             f.write(new)
