@@ -287,9 +287,19 @@ def cmd_build(args):
     return _build(args, layered, opts)
 
 
+# What the demo adds to an example so that every kind of output shows: an
+# LED in the figurine's head (a fixture, printed) and a printed insert that
+# reproduces the top of its head smoothly.
+DEMO_EXTRAS = {
+    "figurine": {"component": ["led5:0,0,44:0,0,1"], "insert": ["0:top:20"]},
+}
+
+
 def cmd_demo(args):
     from .core.progress import PrintProgress
     args.inputs, args.brush = [], []   # demo takes no files; _options skips flags it lacks
+    extras = DEMO_EXTRAS.get(args.example, {})
+    args.component, args.insert = extras.get("component", []), extras.get("insert", [])
     layered, opts = _layered(args, PrintProgress())
     return _build(args, layered, opts)
 
@@ -354,7 +364,8 @@ def parser():
     sb.set_defaults(func=cmd_build)
 
     sd = sub.add_parser("demo", help="build the mold of a built-in example",
-                        description="Build every output for a built-in example (default: figurine).")
+                        description="Build every output for a built-in example (default: the figurine, "
+                                    "with an LED in its head and a printed insert for the top of its head).")
     sd.add_argument("--example", default="figurine", metavar="NAME", help="built-in example (default figurine)")
     sd.add_argument("--thickness", type=float, metavar="MM", help="sheet thickness in mm")
     sd.add_argument("--time-limit", type=float, metavar="S", help="planner time limit in seconds")

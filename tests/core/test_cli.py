@@ -142,3 +142,15 @@ def test_build_with_a_component_and_an_insert(tmp_path):
     assert any(s["op"] in ("insert_component", "insert_fixture") for s in plan["steps"])
     stls = sorted(p.name for p in (out / "print").glob("*.stl"))
     assert any(n.startswith("F_") for n in stls) and any(n.startswith("I_") for n in stls)
+
+
+def test_demo_writes_every_kind_of_output(tmp_path):
+    out = tmp_path / "demo"
+    r = run("demo", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert str(out) in r.stdout
+    for f in ("laser/sheet_01.svg", "laser/sheet_01.dxf", "mold.step", "manual/index.html", "plan.json",
+              "report.json", "small_parts.svg"):
+        assert (out / f).is_file(), f
+    assert list((out / "print").glob("F_*.stl")) and list((out / "print").glob("I_*.stl"))
+    assert run("verify", str(out / "plan.json")).returncode == 0
