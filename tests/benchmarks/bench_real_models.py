@@ -180,9 +180,15 @@ def memory_child(build, time_limit):
         reset_peak()
         t = time.perf_counter()
         mold = pipeline.make_parts(plan, layered, opts)
+        out.update(parts_s=time.perf_counter() - t)
         with tempfile.TemporaryDirectory() as tmp:
+            t1 = time.perf_counter()
+            pipeline.write_outputs(mold, plan, opts, os.path.join(tmp, "laser"), step=False)
+            out.update(outputs_no_step_s=time.perf_counter() - t1)
+            t1 = time.perf_counter()
             pipeline.write_outputs(mold, plan, opts, os.path.join(tmp, "out"))
-        out.update(built_s=time.perf_counter() - t, built_mb=maxrss_mb())
+            out.update(outputs_s=time.perf_counter() - t1)
+        out.update(built_s=out["parts_s"] + out["outputs_s"], built_mb=maxrss_mb())
     print(json.dumps(out))
 
 
@@ -201,7 +207,9 @@ def memory_report(build, time_limit):
             f"plan {d['planned_mb']:.0f} MB ({d['planned_s']:.1f} s, {d['casts']} casts, "
             f"verified {d['verified']})")
     if "built_mb" in d:
-        text += f", make_parts + write_outputs {d['built_mb']:.0f} MB ({d['built_s']:.1f} s)"
+        text += (f", make_parts + write_outputs {d['built_mb']:.0f} MB ({d['built_s']:.1f} s: parts "
+                 f"{d['parts_s']:.1f} s, outputs without STEP {d['outputs_no_step_s']:.1f} s, "
+                 f"with STEP {d['outputs_s']:.1f} s)")
     peaks = [d[k] for k in ("sliced_mb", "planned_mb", "built_mb") if k in d]
     text += f"; peak of the run {max(peaks):.0f} MB"
     return text
