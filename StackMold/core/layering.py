@@ -301,7 +301,12 @@ def _section_part(m, zmids, options, want_faces):
     """Per layer: (MultiPolygon, [faces] or None); plus the mesh sections."""
     if m.kind == "mesh":
         secs = slicer.slice_mesh(m.mesh, zmids)
-        return [(_clean(p), None) for p in secs.polygons], secs
+        # A mesh section has a vertex at every triangle edge it crosses: far
+        # more than a laser can tell apart. Thin them to the chordal
+        # tolerance (topology kept) before anything is built from them.
+        tol = options.chordal_tolerance
+        return [(_clean(shapely.simplify(p, tol, preserve_topology=True) if tol > 0 else p), None)
+                for p in secs.polygons], secs
     from .occ import section, shapes
     lo, hi = shapes.bounds(m.shape)
     out = []
