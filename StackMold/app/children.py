@@ -130,32 +130,27 @@ def _placement_key(pl):
     return ",".join(f"{v:.9g}" for v in tuple(pl.Base) + tuple(pl.Rotation.Q))
 
 
-class MoldPart:
-    """Proxy of a sheet, prop, bracket, box panel, insert or fill (Part::FeaturePython)."""
+class _ChildProxy:
+    """What every planner-driven child shares: its read-only properties
+    (declared once per class in PROPERTIES), JSON-safe state, upgrade on
+    restore, and a shape taken from the planner's last result."""
 
-    Type = PART_TYPE
+    Type = ""
+    PROPERTIES = ()
 
     def __init__(self, obj):
         obj.Proxy = self
         self._ensure_properties(obj)
 
-    @staticmethod
-    def _ensure_properties(obj):
+    @classmethod
+    def _ensure_properties(cls, obj):
         _ensure_common(obj)
-        for name, ptype, tip in (
-                ("PartId", "App::PropertyString", "Id of the part in the mold"),
-                ("Engraved", "App::PropertyString", "Text engraved on the part (the object's label follows it)"),
-                ("Kind", "App::PropertyString", "sheet, prop, bracket, box_base, box_wall, insert or dissolvable"),
-                ("Layer", "App::PropertyInteger", "Layer of the part (-1 for parts of no layer)"),
-                ("Material", "App::PropertyString", "Material cast here, or the stock"),
-                ("ElementId", "App::PropertyString", "For a prop: the element (compartment) it blocks"),
-                ("StackHeight", "App::PropertyInteger", "For a bracket: the number of sheets it clamps (-1 otherwise)"),
-                ("Color", "App::PropertyString", "Display colour (#rrggbb)")):
+        for name, ptype, tip in cls.PROPERTIES:
             if _add(obj, name, ptype, "StackMold", tip, _OUT):
                 obj.setEditorMode(name, 1)
 
     def __getstate__(self):
-        return {"type": PART_TYPE}
+        return {"type": self.Type}
 
     def __setstate__(self, state):
         return None
@@ -172,11 +167,33 @@ class MoldPart:
         result = planner.Proxy.result(planner) if planner is not None and hasattr(planner, "Proxy") else None
         if result is None or obj.Stale:
             return      # after opening a file: keep the saved shape until the planner runs
-        entry = result.entry(obj.PartId)
+        entry = self._entry(result, obj)
         if entry is not None:
-            _describe(obj, entry.part)
+            self._describe(obj, entry.part)
             _apply(obj, entry, result.placement)
 
+
+class MoldPart(_ChildProxy):
+    """Proxy of a sheet, prop, bracket, box panel, insert or fill (Part::FeaturePython)."""
+
+    Type = PART_TYPE
+    PROPERTIES = (
+        ("PartId", "App::PropertyString", "Id of the part in the mold"),
+        ("Engraved", "App::PropertyString", "Text engraved on the part (the object's label follows it)"),
+        ("Kind", "App::PropertyString", "sheet, prop, bracket, box_base, box_wall, insert or dissolvable"),
+        ("Layer", "App::PropertyInteger", "Layer of the part (-1 for parts of no layer)"),
+        ("Material", "App::PropertyString", "Material cast here, or the stock"),
+        ("ElementId", "App::PropertyString", "For a prop: the element (compartment) it blocks"),
+        ("StackHeight", "App::PropertyInteger", "For a bracket: the number of sheets it clamps (-1 otherwise)"),
+        ("Color", "App::PropertyString", "Display colour (#rrggbb)"))
+
+    @staticmethod
+    def _entry(result, obj):
+        return result.entry(obj.PartId)
+
+    @staticmethod
+    def _describe(obj, part):
+        _describe(obj, part)
 
 def _describe(obj, part):
     label = part.label or part.id
@@ -203,51 +220,25 @@ def _color(obj):
             pass
 
 
-class PreviewSolid:
+class PreviewSolid(_ChildProxy):
     """Proxy of a preview child (Part::FeaturePython): the cast object of
     one material as this mold makes it, stair-stepped, beside the source
     parts. Its shape comes from the planner's result like the parts'."""
 
     Type = PREVIEW_TYPE
-
-    def __init__(self, obj):
-        obj.Proxy = self
-        self._ensure_properties(obj)
+    PROPERTIES = (
+        ("PreviewId", "App::PropertyString", "Id of the preview solid (one per material)"),
+        ("Kind", "App::PropertyString", "Always 'preview'"),
+        ("Material", "App::PropertyString", "Material of this part of the cast object"),
+        ("Color", "App::PropertyString", "Display colour (#rrggbb)"))
 
     @staticmethod
-    def _ensure_properties(obj):
-        _ensure_common(obj)
-        for name, ptype, tip in (
-                ("PreviewId", "App::PropertyString", "Id of the preview solid (one per material)"),
-                ("Kind", "App::PropertyString", "Always 'preview'"),
-                ("Material", "App::PropertyString", "Material of this part of the cast object"),
-                ("Color", "App::PropertyString", "Display colour (#rrggbb)")):
-            if _add(obj, name, ptype, "StackMold", tip, _OUT):
-                obj.setEditorMode(name, 1)
+    def _entry(result, obj):
+        return result.preview.get(obj.PreviewId)
 
-    def __getstate__(self):
-        return {"type": PREVIEW_TYPE}
-
-    def __setstate__(self, state):
-        return None
-
-    dumps = __getstate__
-    loads = __setstate__
-
-    def onDocumentRestored(self, obj):
-        self._ensure_properties(obj)
-        _restore_view(obj)
-
-    def execute(self, obj):
-        planner = obj.Planner
-        result = planner.Proxy.result(planner) if planner is not None and hasattr(planner, "Proxy") else None
-        if result is None or obj.Stale:
-            return
-        entry = result.preview.get(obj.PreviewId)
-        if entry is not None:
-            _describe_preview(obj, entry.part)
-            _apply(obj, entry, result.placement)
-
+    @staticmethod
+    def _describe(obj, part):
+        _describe_preview(obj, part)
 
 def _describe_preview(obj, part):
     values = {"PreviewId": part.id, "Kind": "preview", "Material": part.material, "Color": part.color}
