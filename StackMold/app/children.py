@@ -130,12 +130,27 @@ def _placement_key(pl):
     return ",".join(f"{v:.9g}" for v in tuple(pl.Base) + tuple(pl.Rotation.Q))
 
 
-class _ChildProxy:
+class _ProxyState:
+    """JSON-safe proxy state: only the type is saved; everything else lives
+    in the object's properties."""
+
+    Type = ""
+
+    def __getstate__(self):
+        return {"type": self.Type}
+
+    def __setstate__(self, state):
+        return None
+
+    dumps = __getstate__
+    loads = __setstate__
+
+
+class _ChildProxy(_ProxyState):
     """What every planner-driven child shares: its read-only properties
     (declared once per class in PROPERTIES), JSON-safe state, upgrade on
     restore, and a shape taken from the planner's last result."""
 
-    Type = ""
     PROPERTIES = ()
 
     def __init__(self, obj):
@@ -148,15 +163,6 @@ class _ChildProxy:
         for name, ptype, tip in cls.PROPERTIES:
             if _add(obj, name, ptype, "StackMold", tip, _OUT):
                 obj.setEditorMode(name, 1)
-
-    def __getstate__(self):
-        return {"type": self.Type}
-
-    def __setstate__(self, state):
-        return None
-
-    dumps = __getstate__
-    loads = __setstate__
 
     def onDocumentRestored(self, obj):
         self._ensure_properties(obj)
@@ -255,7 +261,7 @@ def previews_of(planner):
     return [o for o in planner.InList if is_preview(o) and not o.Stale]
 
 
-class Fixture:
+class Fixture(_ProxyState):
     """Proxy of a fixture: the holder of an embedded component (LED,
     switch...). Its parameters feed the planner; its shape comes back from it."""
 
@@ -283,15 +289,6 @@ class Fixture:
                                  ("Color", "App::PropertyString", "Display colour (#rrggbb)")):
             if _add(obj, name, ptype, "StackMold", tip, _OUT):
                 obj.setEditorMode(name, 1)
-
-    def __getstate__(self):
-        return {"type": FIXTURE_TYPE}
-
-    def __setstate__(self, state):
-        return None
-
-    dumps = __getstate__
-    loads = __setstate__
 
     def onDocumentRestored(self, obj):
         self._ensure_properties(obj)

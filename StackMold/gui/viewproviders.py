@@ -18,7 +18,30 @@ class _JsonState:
     loads = __setstate__
 
 
-class ViewProviderPlanner(_JsonState):
+class _EditsInTaskPanel:
+    """Double-click or Edit opens the task panel named by PANEL."""
+
+    PANEL = ""
+
+    def setEdit(self, vobj, mode=0):
+        if mode != 0:
+            return None
+        from . import taskpanels
+        Gui.Control.showDialog(getattr(taskpanels, self.PANEL)(vobj.Object))
+        return True
+
+    def unsetEdit(self, vobj, mode=0):
+        Gui.Control.closeDialog()
+        return True
+
+    def doubleClicked(self, vobj):
+        Gui.ActiveDocument.setEdit(vobj.Object.Name)
+        return True
+
+
+class ViewProviderPlanner(_EditsInTaskPanel, _JsonState):
+    PANEL = "PlannerTaskPanel"
+
     def __init__(self, vobj):
         vobj.Proxy = self
 
@@ -34,21 +57,6 @@ class ViewProviderPlanner(_JsonState):
             return []
         groups = children.groups_of(obj)
         return [groups[r] for r in children.GROUP_ROLES if r in groups]
-
-    def setEdit(self, vobj, mode=0):
-        if mode != 0:
-            return None
-        from .taskpanels import PlannerTaskPanel
-        Gui.Control.showDialog(PlannerTaskPanel(vobj.Object))
-        return True
-
-    def unsetEdit(self, vobj, mode=0):
-        Gui.Control.closeDialog()
-        return True
-
-    def doubleClicked(self, vobj):
-        Gui.ActiveDocument.setEdit(vobj.Object.Name)
-        return True
 
     def setupContextMenu(self, vobj, menu):
         from PySide import QtGui
@@ -102,7 +110,9 @@ class ViewProviderMoldPart(_JsonState):
         return True
 
 
-class ViewProviderFixture(ViewProviderMoldPart):
+class ViewProviderFixture(_EditsInTaskPanel, ViewProviderMoldPart):
+    PANEL = "FixtureTaskPanel"
+
     def _style(self, vobj):
         try:
             vobj.ShapeColor = convert.color_tuple(vobj.Object.Color or "#9a9a9a")
@@ -112,17 +122,4 @@ class ViewProviderFixture(ViewProviderMoldPart):
     def getIcon(self):
         return StackMold.icon("Fixture")
 
-    def setEdit(self, vobj, mode=0):
-        if mode != 0:
-            return None
-        from .taskpanels import FixtureTaskPanel
-        Gui.Control.showDialog(FixtureTaskPanel(vobj.Object))
-        return True
-
-    def unsetEdit(self, vobj, mode=0):
-        Gui.Control.closeDialog()
-        return True
-
-    def doubleClicked(self, vobj):
-        Gui.ActiveDocument.setEdit(vobj.Object.Name)
-        return True
+    PANEL = "FixtureTaskPanel"
