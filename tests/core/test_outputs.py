@@ -294,6 +294,7 @@ def _d_shape_part():
     """A laser part whose outline is a 20 mm wide half disc: a straight
     edge and an exact arc, so the kerf offset goes through OCCT."""
     from types import SimpleNamespace
+    from StackMold.core.fabrication.parts import Profile
     from OCP.BRepBuilderAPI import BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeWire, BRepBuilderAPI_MakeFace
     from OCP.GC import GC_MakeArcOfCircle
     from OCP.gp import gp_Pnt
@@ -302,7 +303,7 @@ def _d_shape_part():
     line = BRepBuilderAPI_MakeEdge(a, b).Edge()
     face = BRepBuilderAPI_MakeFace(BRepBuilderAPI_MakeWire(arc, line).Wire(), True).Face()
     geom = Point(0, 0).buffer(10, quad_segs=256).intersection(Polygon([(-11, 0), (11, 0), (11, 11), (-11, 11)]))
-    prof = SimpleNamespace(face=face, geom=geom, perforate=[], engrave=[])
+    prof = Profile(geom, face)
     return SimpleNamespace(id="D1", label="D1", profile=prof)
 
 

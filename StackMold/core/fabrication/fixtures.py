@@ -18,7 +18,9 @@ from dataclasses import dataclass, field
 
 from shapely.geometry import MultiPoint, Polygon
 
-from ..occ import solids as S
+from .. import occ
+
+S = occ.lazy("solids")
 
 # Dimensions (mm) when the component library gives none. 'round' parts
 # have a diameter and a length along the axis; 'box' parts a width, depth

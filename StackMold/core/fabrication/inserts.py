@@ -9,9 +9,11 @@ back that seats on the sheets. The result is printed (STL).
 """
 
 from ..errors import StackMoldError
-from ..occ import solids as S
+from .. import occ
 from . import labels as L
 from .parts import MoldPart, KIND_COLORS
+
+S = occ.lazy("solids")
 
 THICKNESS = 5.0     # mm of printed skin along the normals
 EXTEND = 10.0       # mm further, so the shell meets every sheet it crosses

@@ -18,7 +18,9 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from ..errors import ParameterError
-from ..occ import solids as S
+from .. import occ
+
+S = occ.lazy("solids")
 
 
 @dataclass
@@ -96,7 +98,11 @@ def _straight_face_loops(face, d):
     if rings is None:
         return None
     outer, holes, circles = rings
-    poly = Polygon(outer, holes)
+    return _straight_loops(Polygon(outer, holes), circles, d)
+
+
+def _straight_loops(poly, circles, d):
+    """Kerf loops of a straight-edged polygon with round holes [(c, r)]."""
     if not poly.is_valid:
         return None
     # the mitre never reaches further than 2 d from a corner (bevelled
@@ -119,7 +125,17 @@ def part_paths(part, kerf):
     minx, miny, maxx, maxy = prof.geom.bounds
     bounds = [minx - d, miny - d, maxx + d, maxy + d]
     loops = None
-    if prof.face is not None:
+    if prof.flat is not None:
+        loops = []
+        for g, cs in prof.flat.pieces:
+            straight = _straight_loops(g, [((x, y), r) for x, y, r in cs], d)
+            if straight is None:
+                loops = None
+                break
+            loops.extend(straight[0])
+            b = straight[1]
+            bounds = [min(bounds[0], b[0]), min(bounds[1], b[1]), max(bounds[2], b[2]), max(bounds[3], b[3])]
+    elif prof.face is not None:
         loops = []
         for f in S.faces_of(prof.face):
             straight = _straight_face_loops(f, d)

@@ -25,9 +25,11 @@ from dataclasses import dataclass, field
 
 from ..errors import StackMoldError
 from ..progress import NULL, Cancelled
-from ..occ import export as X
+from .. import occ
 from .. import planfile
 from . import nesting, svg, dxf, manual, report as rep
+
+X = occ.lazy("export")
 
 
 @dataclass

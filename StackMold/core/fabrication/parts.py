@@ -9,11 +9,14 @@ alignment box; fixtures for embedded components.
 Profiles live in the part's own flat frame: sheets and props in mold xy,
 vertical plates (box walls, brackets) in their plate coordinates. The
 exact OCP face is kept next to the shapely geometry so arcs stay arcs.
+A part with only straight edges and round holes (every part cut from mesh
+sections) keeps that as a FlatFace instead, and its face and solid are made
+from it on first use: the laser files need no OCCT, FreeCAD and STEP get
+the same exact solid.
 """
 
 import math
 from dataclasses import dataclass, field
-from typing import Optional
 
 from shapely.geometry import Polygon, LineString, Point, box
 from shapely.ops import unary_union, polylabel
@@ -21,9 +24,11 @@ from shapely.prepared import prep
 
 from ..errors import StackMoldError
 from ..progress import NULL, Cancelled
-from ..occ import solids as S
+from .. import occ
 from . import labels as L
 from .fixtures import make_fixture
+
+S = occ.lazy("solids")
 
 KIND_COLORS = {
     "sheet": "#c8a878", "prop": "#9aa0a8", "bracket": "#7a5a3a", "box_base": "#d9c9a3",
@@ -36,32 +41,97 @@ JAW = 5.0                              # mm, bracket jaw height
 PERFORATION = (3.0, 2.0)               # mm cut, mm bridge
 
 
-@dataclass
+class FlatFace:
+    """A planar region bounded by straight edges, with round holes: pieces
+    [(shapely Polygon, [(x, y, r) holes])]. As exact as the OCP face made
+    from it, which is built only when asked for."""
+    __slots__ = ("pieces", "_face")
+
+    def __init__(self, pieces):
+        self.pieces = [(g, [tuple(c) for c in circles]) for g, circles in pieces]
+        self._face = None
+
+    @classmethod
+    def of(cls, geom, circles=()):
+        return cls([(g, list(circles) if i == 0 else []) for i, g in enumerate(_polys(geom))])
+
+    @property
+    def area(self):
+        return sum(g.area - sum(math.pi * r * r for _, _, r in cs) for g, cs in self.pieces)
+
+    def face(self):
+        if self._face is None:
+            fs = [S.polygon_face(g, circles=cs) for g, cs in self.pieces]
+            self._face = fs[0] if len(fs) == 1 else S.compound(fs)
+        return self._face
+
+
+def _face(f):
+    """The OCP face of an OCP face or a FlatFace."""
+    return f.face() if isinstance(f, FlatFace) else f
+
+
+class Deferred:
+    """A solid to build on first use: fn(*args), fn a function of occ.solids
+    named by a string (naming it does not load OCP) or any callable;
+    FlatFace arguments become their OCP faces."""
+    __slots__ = ("fn", "args")
+
+    def __init__(self, fn, *args):
+        self.fn, self.args = fn, args
+
+    def build(self):
+        fn = getattr(S, self.fn) if isinstance(self.fn, str) else self.fn
+        return fn(*(_face(a) for a in self.args))
+
+
 class Profile:
     """What the laser sees: the region to cut out (shapely, flat frame),
-    its exact face when there is one, and lines to engrave or perforate."""
-    geom: object
-    face: object = None
-    engrave: list = field(default_factory=list)
-    perforate: list = field(default_factory=list)
-    thickness: float = 3.0
+    its exact face (an OCP face, or a FlatFace when every edge is straight
+    bar round holes), and lines to engrave or perforate."""
+
+    def __init__(self, geom, face=None, engrave=None, perforate=None, thickness=3.0):
+        self.geom = geom
+        self._face = face
+        self.engrave = list(engrave or [])
+        self.perforate = list(perforate or [])
+        self.thickness = thickness
+
+    @property
+    def flat(self):
+        """The FlatFace, or None when the face has curved edges."""
+        return self._face if isinstance(self._face, FlatFace) else None
+
+    @property
+    def face(self):
+        """The OCP face (built from the FlatFace on first use)."""
+        return _face(self._face)
 
     @property
     def exact(self):
-        return self.face is not None
+        return self._face is not None
 
 
-@dataclass
 class MoldPart:
-    id: str
-    kind: str              # sheet prop bracket box_base box_wall fixture insert dissolvable
-    label: str
-    layer: Optional[int]
-    material: Optional[str]
-    color: str
-    shape: object          # OCP TopoDS_Shape in the mold frame
-    profile: Optional[Profile] = None
-    extra: dict = field(default_factory=dict)
+    def __init__(self, id, kind, label, layer, material, color, shape, profile=None, extra=None):
+        self.id = id
+        self.kind = kind          # sheet prop bracket box_base box_wall fixture insert dissolvable
+        self.label = label
+        self.layer = layer
+        self.material = material
+        self.color = color
+        self._shape = shape       # OCP TopoDS_Shape in the mold frame, or a Deferred one
+        self.profile = profile
+        self.extra = dict(extra or {})
+
+    def __repr__(self):
+        return f"MoldPart({self.id!r}, {self.kind!r})"
+
+    @property
+    def shape(self):
+        if isinstance(self._shape, Deferred):
+            self._shape = self._shape.build()
+        return self._shape
 
     @property
     def name(self):
@@ -268,10 +338,12 @@ def _dashes(lines, cut, gap):
     return out
 
 
-def _faces_with_vents(pieces, vent_polys, vent_circles):
-    """Faces of the shapely pieces with every vent, a hole of its own in
-    a piece, as an exact circle. None when a vent merged with another
-    boundary (the boolean cut then shapes it)."""
+def _faces_with_vents(pieces, vent_polys, vent_circles, partial=False):
+    """FlatFaces of the shapely pieces with every vent, a hole of its own
+    in a piece, as an exact circle. None when a vent merged with another
+    boundary (the boolean cut then shapes it), unless `partial`: then that
+    vent stays the 64-gon it is in the polygon, 0.002 mm off the circle
+    for a 3 mm vent, well inside the chordal tolerance of mesh sections."""
     if len(vent_polys) != len(vent_circles):
         return None
     found = 0
@@ -291,8 +363,8 @@ def _faces_with_vents(pieces, vent_polys, vent_circles):
             else:
                 circles.append(hit)
         found += len(circles)
-        faces.append(S.polygon_face(Polygon(g.exterior, rings), circles=circles))
-    return faces if found == len(vent_circles) else None
+        faces.append(FlatFace([(Polygon(g.exterior, rings), circles)]))
+    return faces if partial or found == len(vent_circles) else None
 
 
 def _same_piece(face, geom_pieces, used):
@@ -312,11 +384,12 @@ def _same_piece(face, geom_pieces, used):
 
 
 def _element_face(e):
+    """The element's exact OCP face, or a FlatFace of its polygon."""
     if e.brep:
         faces = S.faces_from_brep(e.brep)
         if faces:
             return faces[0] if len(faces) == 1 else S.compound(faces)
-    return S.polygon_face(e.polygon)
+    return FlatFace.of(e.polygon)
 
 
 def _cavity_faces(layer, min_feature=0.5):
@@ -395,7 +468,6 @@ class _Builder:
         self.warnings = []
         self.history = stack_history(plan)
         self.sheet_holes = {k: [] for k in range(len(self.inst.layers))}    # shapely
-        self.sheet_hole_faces = {k: [] for k in range(len(self.inst.layers))}
         self.sheet_hole_circles = {k: [] for k in range(len(self.inst.layers))}   # (x, y, r)
         self.prop_vents = {}         # element id -> [(x, y)]
         self.vents = []
@@ -469,7 +541,6 @@ class _Builder:
         for kind, ref in through:
             if kind == "sheet":
                 self.sheet_holes[ref].append(circle)
-                self.sheet_hole_faces[ref].append(S.circle_face(pt.x, pt.y, r))
                 self.sheet_hole_circles[ref].append((pt.x, pt.y, r))
             else:
                 self.prop_vents.setdefault(ref, []).append((pt.x, pt.y))
@@ -529,7 +600,6 @@ class _Builder:
         if not self.slots:
             self.warnings.append("the mold has no brackets; clamp the stack by hand")
         self.slot_geom = unary_union([s["rect"] for s in self.slots]) if self.slots else Polygon()
-        self.slot_faces = [S.polygon_face(s["rect"]) for s in self.slots]
 
     # -- fixtures ------------------------------------------------------
     def _fixtures(self):
@@ -557,7 +627,6 @@ class _Builder:
     # -- sheets --------------------------------------------------------
     def _sheets(self, parts):
         o, t, inst = self.o, self.t, self.inst
-        r_face = S.polygon_face(self.R)
         n = len(inst.layers)
         for k, layer in enumerate(inst.layers):
             holes = self.sheet_holes[k] + self.cutouts[k]
@@ -572,18 +641,23 @@ class _Builder:
                 if c.within(plain):
                     holes_area += math.pi * (o.vent_diameter / 2) ** 2 - c.area
             pieces = [g for g in _polys(geom) if not _sliver(g, o.min_feature)]
-            faces, exact, islands = _cavity_faces(layer, o.min_feature)
-            hole_tools = self.sheet_hole_faces[k] + self.slot_faces + \
-                [S.polygon_face(c) for c in self.cutouts[k]]
-            face_pieces = []
+            has_brep = bool(layer.cavity_brep) or any(e.brep for e in layer.elements)
+            faces, exact, islands = _cavity_faces(layer, o.min_feature) if has_brep else (None, False, [])
+            # straight cavity edges: the polygons are the profile, bar the
+            # vents, which become true circles without a boolean
             fast = None if exact or islands else \
-                _faces_with_vents(pieces, self.sheet_holes[k], self.sheet_hole_circles[k])
+                _faces_with_vents(pieces, self.sheet_holes[k], self.sheet_hole_circles[k], partial=not has_brep)
+            face_pieces = []
             try:
                 if fast is not None:
-                    # straight cavity edges: the polygons are the profile, bar
-                    # the vents, which become true circles without a boolean
                     face_pieces = fast
                 else:
+                    if faces is None:
+                        faces, exact, islands = _cavity_faces(layer, o.min_feature)
+                    r_face = S.polygon_face(self.R)
+                    hole_tools = [S.circle_face(x, y, r) for x, y, r in self.sheet_hole_circles[k]] + \
+                        [S.polygon_face(sl["rect"]) for sl in self.slots] + \
+                        [S.polygon_face(c) for c in self.cutouts[k]]
                     if islands:
                         res = S.compound(S.faces_of(S.cut(r_face, faces)) + islands)
                         res = S.cut(res, hole_tools)
@@ -621,7 +695,7 @@ class _Builder:
                 piece = pieces[i]
                 face = matched.get(i)
                 if face is None:
-                    face = S.polygon_face(piece)
+                    face = FlatFace.of(piece)
                 frame = piece.distance(border) < 1e-6
                 label = L.sheet_label(k, num)
                 strokes, lbox = place_label(piece, label)
@@ -643,7 +717,7 @@ class _Builder:
                         perforate = _dashes(grid, *PERFORATION)
                     else:
                         engrave += grid
-                solid = S.prism(face, layer.z0, layer.z1 - layer.z0)
+                solid = Deferred("prism", face, layer.z0, layer.z1 - layer.z0)
                 parts.append(MoldPart(
                     L.sheet_id(k, num), "sheet", label, k, None, KIND_COLORS["sheet"], solid,
                     Profile(piece, face, engrave, perforate, layer.z1 - layer.z0),
@@ -667,26 +741,33 @@ class _Builder:
                                      "plan the instance again")
             layer = self.inst.layers[e.layer]
             geom = e.polygon.buffer(-shrink, join_style=2) if shrink > 0 else e.polygon
-            face, exact = _element_face(e), bool(e.brep)
-            if shrink > 0:
-                off = S.offset_face(S.faces_of(face)[0], -shrink) if len(S.faces_of(face)) == 1 else None
-                face = off if off is not None else S.polygon_face(_largest(geom))
-                exact = exact and off is not None
             vents = self.prop_vents.get(eid, [])
-            if vents:
-                r = o.vent_diameter / 2
-                geom = geom.difference(unary_union([Point(x, y).buffer(r, quad_segs=16) for x, y in vents]))
-                face = S.cut(face, [S.circle_face(x, y, r) for x, y in vents])
-                fs = S.faces_of(face)
-                face = fs[0] if len(fs) == 1 else S.compound(fs)
+            r = o.vent_diameter / 2
+            vent_geom = unary_union([Point(x, y).buffer(r, quad_segs=16) for x, y in vents]) if vents else None
+            face, exact = (None, False) if e.brep else (_flat_prop(geom, vents, r), False)
+            if face is None:
+                face, exact = _element_face(e), bool(e.brep)
+                if shrink > 0:
+                    off = S.offset_face(S.faces_of(_face(face))[0], -shrink) \
+                        if len(S.faces_of(_face(face))) == 1 else None
+                    face = off if off is not None else S.polygon_face(_largest(geom))
+                    exact = exact and off is not None
+                if vents:
+                    face = S.cut(_face(face), [S.circle_face(x, y, r) for x, y in vents])
+                    fs = S.faces_of(face)
+                    face = fs[0] if len(fs) == 1 else S.compound(fs)
+                if not S.faces_of(_face(face)):
+                    face = None
+            if vent_geom is not None:
+                geom = geom.difference(vent_geom)
             label = L.prop_label(eid)
             strokes, _ = place_label(geom, label)
             m = self.inst.materials.get(e.material)
-            solid = S.prism(face, layer.z0, layer.z1 - layer.z0)
+            solid = Deferred("prism", face, layer.z0, layer.z1 - layer.z0) if face is not None else \
+                Deferred(_empty_shape)
             parts.append(MoldPart(
                 L.prop_id(eid), "prop", label, e.layer, e.material, KIND_COLORS["prop"], solid,
-                Profile(geom, face if S.faces_of(face) else None, list(strokes or []), [],
-                        layer.z1 - layer.z0),
+                Profile(geom, face, list(strokes or []), [], layer.z1 - layer.z0),
                 {"element": eid, "small": strokes is None, "exact": exact,
                  "vents": len(vents), "blocks": m.name if m else e.material}))
 
@@ -697,9 +778,10 @@ class _Builder:
                 continue
             layer = self.inst.layers[e.layer]
             face = _element_face(e)
-            solid = S.prism(face, layer.z0, layer.z1 - layer.z0)
+            solid = Deferred("prism", face, layer.z0, layer.z1 - layer.z0)
             m = self.inst.materials[e.material]
-            vol = S.area(face) * (layer.z1 - layer.z0)    # a prism: no need to integrate
+            area = face.area if isinstance(face, FlatFace) else S.area(face)
+            vol = area * (layer.z1 - layer.z0)    # a prism: no need to integrate
             parts.append(MoldPart(
                 L.dissolvable_id(e.id), "dissolvable", e.id, e.layer, e.material, m.color, solid, None,
                 {"element": e.id, "volume_mm3": vol, "volume_ml": vol / 1000.0}))
@@ -722,13 +804,13 @@ class _Builder:
                                     box(x_stem + w - 0.001, y0, x_stem + w + HOOK, z_base - t),
                                     box(x_stem + w - 0.001, z_top, x_stem + w + HOOK, y1)])
                 prof = _largest(prof.simplify(0.0005))
-                face = S.polygon_face(prof)
+                face = FlatFace.of(prof)
                 u = (float(s["u"][0]), float(s["u"][1]), 0.0)
                 v = (0.0, 0.0, 1.0)
                 nrm = (u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0])
                 cx, cy = s["start"]
                 origin = (cx - nrm[0] * t / 2, cy - nrm[1] * t / 2, 0.0)
-                solid = S.plate(face, t, origin, u, v)
+                solid = Deferred("plate", face, t, origin, u, v)
                 label = L.bracket_label(h, i)
                 strokes, _ = place_label(box(x_stem, y0 + JAW + t, x_stem + w, z_top), label)
                 if strokes is None:
@@ -792,8 +874,8 @@ class _Builder:
             # edge would be a hole touching the outline, an invalid face
             import shapely
             prof = _largest(shapely.set_precision(prof, 1e-6))
-            solid, _ = S.axis_plate(prof, plane, at, thick)
-            face = S.polygon_face(prof)     # the flat profile the laser cuts
+            solid = Deferred(_axis_plate, prof, plane, at, thick)
+            face = FlatFace.of(prof)     # the flat profile the laser cuts
             label = L.box_label(panel)
             inner = prof.buffer(-t - 1.0, join_style=2)
             strokes, _ = place_label(inner if not inner.is_empty else prof, label)
@@ -867,6 +949,29 @@ class _Builder:
         warnings = list(self.layered.warnings if self.layered else []) + self.warnings
         return Mold(parts, self.t, self.R, self._casts(), self.vents, self.stack_heights,
                     self.fixtures, warnings, self.history)
+
+
+def _axis_plate(prof, plane, at, thick):
+    return S.axis_plate(prof, plane, at, thick)[0]
+
+
+def _empty_shape():
+    return S.compound([])
+
+
+def _flat_prop(geom, vents, r):
+    """FlatFace of a straight-edged prop with its vent holes as circles;
+    None when a vent is not wholly inside one piece (a boolean shapes it)."""
+    pieces = [[g, []] for g in _polys(geom)]
+    for x, y in vents:
+        disc = Point(x, y).buffer(r + 1e-6, quad_segs=16)
+        home = next((pc for pc in pieces if pc[0].contains(disc)), None)
+        if home is None:
+            return None
+        home[1].append((x, y, r))
+    if not pieces:
+        return None
+    return FlatFace([(g, cs) for g, cs in pieces])
 
 
 def _sliver(g, min_feature):
