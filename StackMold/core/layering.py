@@ -167,11 +167,14 @@ def _mesh_model(mesh, material, name, options):
                             "run with --repair (Options.repair) to merge vertices, fix the winding and "
                             "close small holes, or close the mesh in your modeller")
         mesh, changes = meshio.repair(mesh)
-        # Repair does not move surfaces: the crossing test of the first
-        # check still stands.
-        after = meshio.check_mesh(mesh, intersections=False)
-        after.intersecting_pairs = report.intersecting_pairs
-        after.intersection_where = report.intersection_where
+        if changes:
+            # Repair does not move surfaces: the crossing test of the first
+            # check still stands.
+            after = meshio.check_mesh(mesh, intersections=False)
+            after.intersecting_pairs = report.intersecting_pairs
+            after.intersection_where = report.intersection_where
+        else:
+            after = report       # the same triangles: the same findings
         notes.append(f"repaired '{name}': " + "; ".join(changes or ["nothing to change"]))
         left = after.problems(lo, hi, name)
         if after.open_edges and not after.nonmanifold_edges and after.open_edges == report.open_edges:

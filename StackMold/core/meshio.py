@@ -517,6 +517,13 @@ def _labels(pairs_a, pairs_b, n):
     lab = np.arange(n)
     if len(pairs_a) == 0:
         return lab
+    # A few rounds of label propagation settle most meshes, whose vertices
+    # come in surface order, without loading scipy.sparse (0.12 s); a
+    # scrambled vertex order needs the graph search.
+    rounds = max(4, int(QUICK_LABEL_WORK // max(len(pairs_a), 1)))
+    quick = _labels_numpy(pairs_a, pairs_b, n, max_rounds=rounds)
+    if quick is not None:
+        return quick
     try:
         from scipy.sparse import coo_matrix
         from scipy.sparse.csgraph import connected_components
@@ -534,11 +541,18 @@ def _labels(pairs_a, pairs_b, n):
     return smallest[comp]
 
 
-def _labels_numpy(pairs_a, pairs_b, n):
-    """Min-label propagation with pointer jumping (vectorised); used when
-    scipy is missing."""
+QUICK_LABEL_WORK = 4e6     # pair visits the propagation may spend before scipy takes over
+
+
+def _labels_numpy(pairs_a, pairs_b, n, max_rounds=None):
+    """Min-label propagation with pointer jumping (vectorised). None when
+    it has not settled within max_rounds."""
     lab = np.arange(n)
+    rounds = 0
     while True:
+        if max_rounds is not None and rounds >= max_rounds:
+            return None
+        rounds += 1
         m = np.minimum(lab[pairs_a], lab[pairs_b])
         new = lab.copy()
         np.minimum.at(new, pairs_a, m)

@@ -165,13 +165,22 @@ def test_public_meshes_read_and_check(name):
         assert rep.is_soup
 
 
-def test_component_labels_are_the_smallest_node_with_or_without_scipy():
+@pytest.mark.parametrize("work", [meshio.QUICK_LABEL_WORK, 0])
+def test_component_labels_are_the_smallest_node_with_or_without_scipy(work, monkeypatch):
+    # work 0: the quick propagation gives up after 4 rounds and scipy answers
+    monkeypatch.setattr(meshio, "QUICK_LABEL_WORK", work)
     rng = np.random.default_rng(7)
     for n in (1, 7, 300, 5000):
         a, b = rng.integers(0, n, n // 2 + 1), rng.integers(0, n, n // 2 + 1)
         lab = meshio._labels(a, b, n)
         assert np.array_equal(lab, meshio._labels_numpy(a, b, n))
         assert (lab <= np.arange(n)).all() and np.array_equal(lab[a], lab[b])
+    # a long chain in scrambled order settles only slowly
+    n = 2000
+    p = np.random.default_rng(3).permutation(n)
+    a, b = p[:-1], p[1:]
+    assert meshio._labels_numpy(a, b, n, max_rounds=4) is None
+    assert not meshio._labels(a, b, n).any()
     # Two boxes apart: two bodies, numbered in order of their first triangle.
     V = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], dtype=float)
     F = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
