@@ -519,7 +519,8 @@ def end_to_end(meshes, args):
         cmd = [sys.executable, "-m", "StackMold", "build", f"{stl}:resin_black", "--thickness", str(THICKNESS),
                "--repair", "--no-step", "--out", str(lean_out)]
         t_lean, err = _wall(cmd, REPO)
-        rows.append(f"| StackMold | build --no-step: slice, plan, verify, exact parts, SVG/DXF, manual | "
+        rows.append(f"| StackMold | build --no-step: slice, plan, verify, exact part profiles, SVG/DXF, manual "
+                    f"(the B-rep solids are not built: nothing written needs them) | "
                     f"{fmt_s(t_lean) if not err else 'failed: ' + err} | {_count(lean_out, '.svg')} SVG, "
                     f"{_count(lean_out, '.dxf')} DXF |")
         if err:
@@ -593,10 +594,17 @@ def stage_times(stl, out_dir):
         steps.append(("verify", time.perf_counter() - t))
         t = time.perf_counter()
         mold = pipeline.make_parts(plan, layered, opts, timer)
-        steps.append(("exact parts", time.perf_counter() - t))
+        steps.append(("exact parts (profiles, labels, slots, vents)", time.perf_counter() - t))
         t = time.perf_counter()
-        pipeline.write_outputs(mold, plan, opts, str(out_dir), timer)
-        steps.append(("write outputs (SVG, DXF, STL, STEP, manual)", time.perf_counter() - t))
+        pipeline.write_outputs(mold, plan, opts, str(out_dir), timer, step=False)
+        steps.append(("laser SVG + DXF, manual, plan and report JSON", time.perf_counter() - t))
+        t = time.perf_counter()
+        solids = [(p.id, p.shape, p.color) for p in mold.parts]
+        steps.append(("B-rep solids of every part (built on first use: STEP, FreeCAD)", time.perf_counter() - t))
+        t = time.perf_counter()
+        from StackMold.core.occ import export
+        export.write_step(solids, str(Path(out_dir) / "mold.step"))
+        steps.append(("STEP assembly", time.perf_counter() - t))
     except Exception as exc:   # a stage still being finished: show how far it got
         lines.append(f"| stopped: {type(exc).__name__}: {str(exc)[:120]} | - |")
     for name, dt in steps:
