@@ -150,8 +150,24 @@ class Search:
             if len(tops) > best[j]:
                 best[j] = len(tops)
         r = sum(best)
+        if goal == rel.full and M and max(best) == 1 and not self._one_cast_each_starts(S, rem, mats):
+            r += 1
         self.lb_cache[key] = r
         return r
+
+    def _one_cast_each_starts(self, S, rem, mats):
+        """Could a plan cast each material left exactly once? Then each of
+        those casts pours all of its material's empty elements, and the
+        first of them is poured right after S: one of them must be
+        castable now. (Only where every element left has to be cured, so
+        no cast can take in more than its material's elements.)"""
+        rel = self.rel
+        h = rel.hmin(S)
+        for m in mats:
+            ph, _ = self.phase(S, rel.mat_mask[m] & rem, h, m)
+            if ph is not None:
+                return True
+        return False
 
     # ------------------------------------------------------------ phases
 
@@ -345,7 +361,7 @@ class Search:
             if rest:
                 low = rel.layer[(rest & -rest).bit_length() - 1]
                 allowed &= rel.below[min(rel.n_layers, low + self.horizon)]
-        found = {}
+        complete_sets = []  # (material, every down-closed set of its ready elements)
         partial = []        # (material, ready) whose branches are the heuristic ones
         for m in rel.materials:
             ready = self._ready(S, m, allowed)
@@ -357,14 +373,20 @@ class Search:
                 if sets is None:
                     self.exhaustive = False
             if sets is not None:
-                for X in sets:
-                    ph, _ = self.phase(S, X, hminS, m)
-                    if ph:
-                        found[X] = ph
+                complete_sets.append((m, sets))
             else:
                 partial.append((m, ready))
-                for ph in self._heuristic(S, hminS, m, ready):
-                    found.setdefault(ph.X, ph)
+        if not partial:
+            return self._lazy_moves(S, hminS, complete_sets, last_material, goal)
+        found = {}
+        for m, sets in complete_sets:
+            for X in sets:
+                ph, _ = self.phase(S, X, hminS, m)
+                if ph:
+                    found[X] = ph
+        for m, ready in partial:
+            for ph in self._heuristic(S, hminS, m, ready):
+                found.setdefault(ph.X, ph)
 
         def keep(cands):
             out = []
@@ -395,6 +417,35 @@ class Search:
 
         out.sort(key=lambda p: (risky(p), -_popcount(p.X), p.material != last_material, p.X))
         return out
+
+    def _lazy_moves(self, S, hminS, complete_sets, last_material, goal):
+        """The castable sets of `moves` when every material's sets are all
+        enumerated: ordered as there on what the set alone tells (its
+        size, material, and the lowest stack once it is cured), and
+        checked one at a time as the search takes them, so a branch cut by
+        the bound costs no phase checks for the sets it never reaches."""
+        rel = self.rel
+        hb = rel.hb
+        cands = []
+        for m, sets in complete_sets:
+            for X in sets:
+                h = hminS
+                for x in bits(X):
+                    if hb[x] > h:
+                        h = hb[x]
+                risky = False
+                if RISKY_LAST:
+                    rest = goal & ~(S | X)
+                    risky = bool(rest) and h > rel.layer[(rest & -rest).bit_length() - 1] + 1
+                cands.append((risky, -_popcount(X), m != last_material, X, m))
+        cands.sort()
+        for _, _, _, X, m in cands:
+            ph, _ = self.phase(S, X, hminS, m)
+            if ph is None:
+                continue
+            mats = None if ph.hmin > hminS else (ph.material,)
+            if not self.stranded(S | ph.X, ph.hmin, goal, mats):
+                yield ph
 
     def _heuristic(self, S, hminS, m, ready, per_group=3):
         """Large castable sets of m: each stacked group of ready elements cut

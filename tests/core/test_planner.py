@@ -65,9 +65,15 @@ def test_figurine_optimum(figurine):
     p = planner.plan(figurine)
     s = p.summary
     assert s["casts"] == 3 and s["optimal"] is True
-    assert s["lower_bound_casts"] == 2 and s["gap"] == 1
+    # one cast per colour would pour one colour whole first, with nothing
+    # else cured, and neither can be: the bound sees it
+    assert s["lower_bound_casts"] == 3 and s["gap"] == 0
     mats = [st_["material"] for st_ in p.steps if st_["op"] == "cast"]
     assert len(set(mats)) == 2      # one colour twice: one cast per colour is impossible
+    rel = Relations(figurine)
+    for m in rel.materials:
+        ph, _ = planner.Search(rel, float("inf")).phase(0, rel.mat_mask[m], 0, m)
+        assert ph is None
     check_valid(p)
 
 
