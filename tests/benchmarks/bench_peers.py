@@ -7,6 +7,9 @@ same run, on the same models and the same planes:
      Part.Shape.slices + faces
   c. end to end on the bunny at 3 mm: `stackmold build` vs Lamina
      (`python -m core.plan --mode stacked` + `python -m core.export --fmt svg`)
+  d. planning: the planner vs the method's depth-first search (its pruning
+     only, no lower bound) on the worked and built-in examples and small
+     random instances (bench_planner.py has the larger scale series)
 
     .venv/bin/python tests/benchmarks/bench_peers.py [--quick] [--write-results]
 
@@ -367,6 +370,7 @@ def main(argv=None):
     ap.add_argument("--repeat", type=int, default=5, help="repeats per measurement (best is kept; default 5)")
     ap.add_argument("--no-install", action="store_true", help="do not create the peer venvs")
     ap.add_argument("--no-e2e", action="store_true", help="skip the end-to-end comparison with Lamina")
+    ap.add_argument("--dfs-limit", type=float, default=2.0, help="time for the method's DFS per case (s)")
     ap.add_argument("--write-results", action="store_true", help=f"also write the tables to {HERE / 'RESULTS.md'}")
     args = ap.parse_args(argv)
     repeat = 2 if args.quick else max(1, args.repeat)
@@ -449,6 +453,9 @@ def main(argv=None):
     if not (args.quick or args.no_e2e):
         out += end_to_end(meshes, args)
 
+    # ---- d. planning
+    out += planning(args)
+
     out.append(f"(bench_peers.py ran {time.perf_counter() - t_start:.0f} s; peer venvs in {WORK})")
     text = "\n".join(out) + "\n"
     print("\n" + text)
@@ -457,6 +464,58 @@ def main(argv=None):
                                                 f"{' --quick' if args.quick else ''} --write-results`\n")
         print(f"written to {HERE / 'RESULTS.md'}")
     return 0
+
+
+# ------------------------------------------------------------ planning
+
+TARGET_PLAN = 10.0
+
+
+def planning(args):
+    """The planner and the method's DFS on the same instances (both build
+    the same rule relations first: rel ms; ceiling = DFS ms / rel ms, the
+    most any search on those relations could gain over that DFS run)."""
+    sys.path.insert(0, str(HERE))
+    import bench_planner as bp
+    from StackMold.core import instances, examples, random_instances
+    cases = [(n, f()) for n, f in sorted(instances.LAYERED_EXAMPLES.items())]
+    cases += [(n, examples.layered(n).instance) for n in examples.NAMES]
+    sizes = [(4, 3), (6, 2), (8, 2)] if args.quick else [(l, m) for l in (4, 5, 6, 7, 8) for m in (2, 3)]
+    for layers, mats in sizes:
+        for seed in range(2 if args.quick else 4):
+            cases.append((f"small {layers}x{mats} #{seed}",
+                          random_instances.sized(seed * 101 + layers * 7 + mats, layers, mats, elements_per_layer=4)))
+    print("planning ...", flush=True)
+    rows = [bp.run(name, inst, 10.0, args.dfs_limit) for name, inst in cases]
+    out = ["## d. Planning: the planner vs the method's depth-first search", "",
+           f"Method DFS: its own pruning only (no lower bound, no memory of states), {args.dfs_limit:g} s "
+           "per case, * = did not finish. Times are the best of up to 5 runs.", "",
+           "| case | elements | planner | casts | proven | DFS casts | DFS | relations | speed-up | ceiling |",
+           "|---|---:|---:|---:|---|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        out.append(f"| {r['case']} | {r['elements']} | {r['ms']:.1f} ms | {r['casts']} | {r['proven']} | "
+                   f"{r['dfs_casts']} | {r['dfs_ms']} ms | {r['rel_ms']} ms | {r['speedup']}x | {r['ceiling']}x |")
+    out.append("")
+    done = [r for r in rows if r.get("_finished") and r.get("_dfs_casts") is not None]
+    fast = [r for r in done if r["_dfs_ms"] >= TARGET_PLAN * r["ms"]]
+    slow = [r for r in done if r not in fast]
+    more = [r["case"] for r in done if r["casts"] > r["_dfs_casts"]]
+    out.append(f"- where the DFS finished ({len(done)} cases): at least {TARGET_PLAN:g}x faster on {len(fast)}"
+               + (f", every one where the DFS took {min(r['_dfs_ms'] for r in fast):.0f} ms or more"
+                  if fast and (not slow or min(r['_dfs_ms'] for r in fast) > max(r['_dfs_ms'] for r in slow))
+                  else ""))
+    if slow:
+        capped = sum(1 for r in slow if float(r["ceiling"]) < TARGET_PLAN)
+        out.append(f"- under {TARGET_PLAN:g}x on {len(slow)}, where the DFS took {min(r['_dfs_ms'] for r in slow):.1f}-"
+                   f"{max(r['_dfs_ms'] for r in slow):.1f} ms; on {capped} of them the ceiling is under "
+                   f"{TARGET_PLAN:g}x: the DFS's whole run is less than {TARGET_PLAN:g} times the relations build "
+                   f"that any planner needs first (target >= {TARGET_PLAN:g}x wherever the DFS finishes: not met)")
+    out.append(f"- more casts than the DFS: {', '.join(more) if more else 'never'}; fewer on "
+               f"{sum(1 for r in done if r['casts'] < r['_dfs_casts'])} of the finished cases and on "
+               f"{sum(1 for r in rows if not r.get('_finished') and r.get('_dfs_casts') is not None and r['casts'] < r['_dfs_casts'])}"
+               " where it gave up (it casts one connected group cut at one layer at a time)")
+    out.append("")
+    return out
 
 
 # ------------------------------------------------------------ end to end

@@ -1,5 +1,6 @@
 """The public models end to end (load_parts -> make_instance -> plan ->
-verify) at 3 mm: each one gives a verified plan or a clear StackMoldError
+verify -> make_parts -> laser files and manual) at 3 mm: each one gives a
+complete, verified mold or a clear StackMoldError
 naming the cause and a fix, never a traceback; with one material, a second
 brushed on (a cap, or split by height), and a third on the small models.
 Also brushes given on the command line as selectors."""
@@ -83,7 +84,7 @@ def case(name, paint):
 
 
 @pytest.mark.parametrize("name", ALL)
-def test_one_and_two_materials(name):
+def test_one_and_two_materials(name, tmp_path):
     one = case(name, [])
     two = case(name, [("top:30", "silicone_red")])
     if name == "soup.stl":
@@ -96,6 +97,27 @@ def test_one_and_two_materials(name):
     mats = {e.material for l in layered.instance.layers for e in l.elements}
     assert {"resin_black", "silicone_red"} <= mats
     assert any("top:30" in w for w in layered.warnings)
+    # and the whole mold: every sheet, prop, bracket and box panel on the
+    # laser sheets, the manual and a plan that still verifies once written
+    for got in (one, two):
+        build(name, *got, tmp_path / ("one" if got is one else "two"))
+
+
+def build(name, layered, plan, out):
+    from StackMold.core import planfile
+    opts, _ = load(name)
+    mold = pipeline.make_parts(plan, layered, opts)
+    res = pipeline.write_outputs(mold, plan, opts, str(out), step=False)
+    counts = res.report["counts"]
+    assert counts["sheets"] == len(layered.instance.layers) and counts["casts"] == plan.summary["casts"]
+    assert counts["props"] == len({s["element"] for s in plan.steps if s["op"] == "insert_prop"})
+    svgs = sorted(out.glob("laser/sheet_*.svg"))
+    assert svgs and len(svgs) == len(sorted(out.glob("laser/sheet_*.dxf"))) == res.report["laser"]["stock_sheets"]
+    placed = sum(s["parts"] for s in res.report["laser"]["per_sheet"])
+    assert placed == len(mold.laser_parts())
+    assert all('<g id="cut"' in p.read_text() for p in svgs)
+    assert (out / "manual" / "index.html").stat().st_size > 1000
+    assert pipeline.verify(planfile.read(str(out / "plan.json"))).ok
 
 
 def test_split_by_a_plane_at_half_height():
