@@ -510,3 +510,20 @@ def test_cancel_large_instance_returns_a_valid_plan():
     p = planner.plan(inst, time_limit=5, progress=Stop())
     check_valid(p)
     assert p.summary["casts"] >= p.summary["lower_bound_casts"]
+
+
+def test_bound_never_above_brute_force_wide_sweep():
+    # the bound's one-pour-each rule (figurine) must not claim more casts
+    # than exist: 150 more tiny instances against the reference
+    seed, checked = 0, 0
+    while checked < 150:
+        inst = random_instances.random_instance(seed=5000 + seed, layers=2 + seed % 4,
+                                                grid=(1 + seed % 3, 2 + (seed // 3) % 2),
+                                                materials=2 + seed % 3, fill=0.8)
+        seed += 1
+        if not 3 <= n_elements(inst) <= 9:
+            continue
+        checked += 1
+        opt = exhaustive.min_casts(inst)
+        assert planner.Search(Relations(inst), float("inf")).lower_bound(0) <= opt, 5000 + seed - 1
+        assert planner.plan(inst, time_limit=5.0).summary["casts"] == opt, 5000 + seed - 1
