@@ -105,7 +105,8 @@ class Search:
         """Sum over materials of a bound on that material's casts: the
         longest chain of its blocks forced by stacking (an element can only
         be cast once everything it stands on is cured, so m under m' under m
-        needs two casts of m), or the number of different top layers its
+        needs two casts of m, and so does m on a capped m, whose cast ends
+        at its own layer), or the number of different top layers its
         casts are bound to (those of its groups of empty elements and of its
         capped elements), whichever is larger."""
         rel = self.rel
@@ -120,7 +121,7 @@ class Search:
         M = len(mats)
         best = [0] * M
         g = {}
-        down, material = rel.down, rel.material
+        down, material, capped = rel.down, rel.material, rel.capped
         for e in bits(rem):
             me = idx[material[e]]
             vals = [0] * M
@@ -128,8 +129,11 @@ class Search:
             for p in bits(down[e] & rem):
                 gp = g[p]
                 mp = idx[material[p]]
+                # a new cast of e's material after p's: p is of another
+                # material, or capped (its cast ends at its own layer)
+                new = mp != me or (capped >> p) & 1
                 for m in range(M):
-                    v = gp[m] + (1 if (m == me and mp != me) else 0)
+                    v = gp[m] + (1 if (m == me and new) else 0)
                     if v > vals[m]:
                         vals[m] = v
             g[e] = vals

@@ -100,3 +100,13 @@ def test_figurine_optimum_is_three_casts(sliced):
     plan = planner.plan(sliced["figurine"].instance, time_limit=20)
     assert plan.count("cast") == 3 and plan.summary.get("optimal")
     assert verify.verify(plan).ok
+
+
+def test_vase_bound_sees_the_plaster_around_the_wax(sliced):
+    # the foot is capped (wax rests on it alone), the shell below the
+    # shoulder carries wax and the shell above stands on it: plaster three
+    # times, wax once, and the bound knows it before the search
+    planner = pytest.importorskip("StackMold.core.planner")
+    plan = planner.plan(sliced["vase"].instance, time_limit=20)
+    assert plan.summary["casts"] == 4 == plan.summary["lower_bound_casts"]
+    assert [st["material"] for st in plan.steps if st["op"] == "cast"].count("plaster") == 3
