@@ -48,6 +48,9 @@ COMPLETE_CAP = 400
 # over the whole instance, and it gets most of the time (it often finishes).
 COMPLETE_UP_TO = 150
 RISKY_LAST = True
+# From this many elements left to cast, a state's branches are ordered by
+# their lower bound first (below, checking them lazily is cheaper).
+BOUND_ORDER_FROM = 24
 # Large instances: the first descent only looks this many layers above the
 # lowest empty one (casts rarely gain from reaching further, and the
 # candidates far above cost most of the time).
@@ -443,13 +446,28 @@ class Search:
                     risky = bool(rest) and h > rel.layer[(rest & -rest).bit_length() - 1] + 1
                 cands.append((risky, -_popcount(X), m != last_material, X, m))
         cands.sort()
+        if _popcount(goal & ~S) < BOUND_ORDER_FROM:
+            for _, _, _, X, m in cands:
+                ph, _ = self.phase(S, X, hminS, m)
+                if ph is None:
+                    continue
+                mats = None if ph.hmin > hminS else (ph.material,)
+                if not self.stranded(S | ph.X, ph.hmin, goal, mats):
+                    yield ph
+            return
+        # with more left, the branches whose bound stays lowest go first
+        # (in the order above among equals): the first dive then mostly
+        # meets the bound, and checking every branch up front pays for it
+        got = []
         for _, _, _, X, m in cands:
             ph, _ = self.phase(S, X, hminS, m)
             if ph is None:
                 continue
             mats = None if ph.hmin > hminS else (ph.material,)
             if not self.stranded(S | ph.X, ph.hmin, goal, mats):
-                yield ph
+                got.append(ph)
+        got.sort(key=lambda p: self.lower_bound(S | p.X, goal))
+        yield from got
 
     def _heuristic(self, S, hminS, m, ready, per_group=3):
         """Large castable sets of m: each stacked group of ready elements cut
