@@ -513,59 +513,33 @@ def _degenerate(V, F):
 
 def _labels(pairs_a, pairs_b, n):
     """Connected-component labels of n nodes joined by (a, b) pairs: the
-    smallest node of each component."""
-    lab = np.arange(n)
-    if len(pairs_a) == 0:
-        return lab
-    # A few rounds of label propagation settle most meshes, whose vertices
-    # come in surface order, without loading scipy.sparse (0.12 s); a
-    # scrambled vertex order needs the graph search.
-    rounds = max(4, int(QUICK_LABEL_WORK // max(len(pairs_a), 1)))
-    quick = _labels_numpy(pairs_a, pairs_b, n, max_rounds=rounds)
-    if quick is not None:
-        return quick
-    try:
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-    except ImportError:
-        return _labels_numpy(pairs_a, pairs_b, n)
-    g = coo_matrix((np.ones(len(pairs_a), dtype=np.int8), (pairs_a, pairs_b)), shape=(n, n)).tocsr()
-    ncomp, comp = connected_components(g, directed=False)
-    if ncomp == 1:
-        return np.zeros(n, dtype=np.int64)
-    # Label each component by its smallest node, as the numpy version does.
-    # The first node of each component in node order is its smallest.
-    uniq, first = np.unique(comp, return_index=True)
-    smallest = np.empty(len(uniq), dtype=np.int64)
-    smallest[uniq] = first
-    return smallest[comp]
+    smallest node of each component.
 
-
-QUICK_LABEL_WORK = 4e6     # pair visits the propagation may spend before scipy takes over
-
-
-def _labels_numpy(pairs_a, pairs_b, n, max_rounds=None):
-    """Min-label propagation with pointer jumping (vectorised). None when
-    it has not settled within max_rounds."""
-    lab = np.arange(n)
-    rounds = 0
-    while True:
-        if max_rounds is not None and rounds >= max_rounds:
-            return None
-        rounds += 1
-        m = np.minimum(lab[pairs_a], lab[pairs_b])
-        new = lab.copy()
-        np.minimum.at(new, pairs_a, m)
-        np.minimum.at(new, pairs_b, m)
-        new = new[new]
+    Vectorised hooking and pointer jumping: each round hangs the larger of
+    the two roots of every pair that still differ under the smaller one,
+    then flattens every tree to its root. The smallest node of a component
+    never hangs under anything, so it is the root left at the end. Trees
+    merge along every pair at once, so meshes take a handful of rounds
+    whatever their vertex order (bunny: 4, 1.1 ms; a 500k-triangle torus
+    with its vertices shuffled: 6, 0.14 s)."""
+    parent = np.arange(n)
+    a = np.asarray(pairs_a, dtype=np.int64)
+    b = np.asarray(pairs_b, dtype=np.int64)
+    while len(a):
+        ra, rb = parent[a], parent[b]
+        lo, hi = np.minimum(ra, rb), np.maximum(ra, rb)
+        split = lo != hi
+        if not split.any():
+            break
+        np.minimum.at(parent, hi[split], lo[split])
         while True:
-            nn = new[new]
-            if (nn == new).all():
+            up = parent[parent]
+            if np.array_equal(up, parent):
                 break
-            new = nn
-        if (new == lab).all():
-            return lab
-        lab = new
+            parent = up
+        # pairs already inside one tree stay so: keep only the others
+        a, b = a[split], b[split]
+    return parent
 
 
 def _face_components(F, nv):

@@ -165,22 +165,35 @@ def test_public_meshes_read_and_check(name):
         assert rep.is_soup
 
 
-@pytest.mark.parametrize("work", [meshio.QUICK_LABEL_WORK, 0])
-def test_component_labels_are_the_smallest_node_with_or_without_scipy(work, monkeypatch):
-    # work 0: the quick propagation gives up after 4 rounds and scipy answers
-    monkeypatch.setattr(meshio, "QUICK_LABEL_WORK", work)
+def _reference_labels(a, b, n):
+    """Plain union-find: the smallest node of each component."""
+    up = list(range(n))
+
+    def root(x):
+        while up[x] != x:
+            up[x] = up[up[x]]
+            x = up[x]
+        return x
+
+    for x, y in zip(a.tolist(), b.tolist()):
+        rx, ry = root(x), root(y)
+        if rx != ry:
+            up[max(rx, ry)] = min(rx, ry)
+    return np.array([root(x) for x in range(n)])
+
+
+def test_component_labels_are_the_smallest_node():
     rng = np.random.default_rng(7)
     for n in (1, 7, 300, 5000):
-        a, b = rng.integers(0, n, n // 2 + 1), rng.integers(0, n, n // 2 + 1)
-        lab = meshio._labels(a, b, n)
-        assert np.array_equal(lab, meshio._labels_numpy(a, b, n))
-        assert (lab <= np.arange(n)).all() and np.array_equal(lab[a], lab[b])
-    # a long chain in scrambled order settles only slowly
+        for m in (0, n // 2 + 1, 2 * n):
+            a, b = rng.integers(0, n, m), rng.integers(0, n, m)
+            lab = meshio._labels(a, b, n)
+            assert np.array_equal(lab, _reference_labels(a, b, n))
+    # a long chain in scrambled order, and one numbered against itself
     n = 2000
     p = np.random.default_rng(3).permutation(n)
-    a, b = p[:-1], p[1:]
-    assert meshio._labels_numpy(a, b, n, max_rounds=4) is None
-    assert not meshio._labels(a, b, n).any()
+    assert not meshio._labels(p[:-1], p[1:], n).any()
+    assert not meshio._labels(np.arange(n - 1, 0, -1), np.arange(n - 2, -1, -1), n).any()
     # Two boxes apart: two bodies, numbered in order of their first triangle.
     V = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], dtype=float)
     F = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
