@@ -520,17 +520,23 @@ def planning(args):
 
 # ------------------------------------------------------------ end to end
 
-def _wall(cmd, cwd, timeout=1800):
-    t = time.perf_counter()
-    try:
-        r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
-    except subprocess.TimeoutExpired:
-        return float("nan"), f"took longer than {timeout} s"
-    dt = time.perf_counter() - t
-    if r.returncode != 0:
-        tail = [l for l in (r.stderr or r.stdout).strip().splitlines() if l.strip()][-1:] or [f"exit {r.returncode}"]
-        return dt, tail[0]
-    return dt, None
+E2E_REPEAT = 3      # whole command lines, every tool alike: the best of 3 (the machine is shared)
+
+
+def _wall(cmd, cwd, timeout=1800, repeat=E2E_REPEAT):
+    best = float("nan")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        try:
+            r = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True, timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return float("nan"), f"took longer than {timeout} s"
+        dt = time.perf_counter() - t
+        if r.returncode != 0:
+            tail = [l for l in (r.stderr or r.stdout).strip().splitlines() if l.strip()][-1:] or [f"exit {r.returncode}"]
+            return dt, tail[0]
+        best = dt if best != best else min(best, dt)
+    return best, None
 
 
 def _count(folder, suffix):
@@ -615,6 +621,8 @@ def end_to_end(meshes, args):
         rows.append("| Lamina | - | - | - |")
         notes.append(f"Lamina: peer unavailable: {why}")
     out += rows + [""]
+    out.append(f"- wall time of each command line, interpreter start included: the fastest of {E2E_REPEAT} runs, "
+               "for every tool alike")
     out.append(f"- speed-up of StackMold (build --no-step: plan, exact sheets, nested SVG) vs Lamina: "
                f"{ratio(t_lam, t_lean)} (target >= {TARGET_E2E:g}x: "
                f"{'met' if t_lam == t_lam and t_lean == t_lean and t_lam / t_lean >= TARGET_E2E else 'not met'})")
