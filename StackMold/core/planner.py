@@ -446,7 +446,8 @@ class Search:
                     risky = bool(rest) and h > rel.layer[(rest & -rest).bit_length() - 1] + 1
                 cands.append((risky, -_popcount(X), m != last_material, X, m))
         cands.sort()
-        if _popcount(goal & ~S) < BOUND_ORDER_FROM:
+
+        def castable():
             for _, _, _, X, m in cands:
                 ph, _ = self.phase(S, X, hminS, m)
                 if ph is None:
@@ -454,20 +455,13 @@ class Search:
                 mats = None if ph.hmin > hminS else (ph.material,)
                 if not self.stranded(S | ph.X, ph.hmin, goal, mats):
                     yield ph
-            return
+
+        if _popcount(goal & ~S) < BOUND_ORDER_FROM:
+            return castable()
         # with more left, the branches whose bound stays lowest go first
         # (in the order above among equals): the first dive then mostly
         # meets the bound, and checking every branch up front pays for it
-        got = []
-        for _, _, _, X, m in cands:
-            ph, _ = self.phase(S, X, hminS, m)
-            if ph is None:
-                continue
-            mats = None if ph.hmin > hminS else (ph.material,)
-            if not self.stranded(S | ph.X, ph.hmin, goal, mats):
-                got.append(ph)
-        got.sort(key=lambda p: self.lower_bound(S | p.X, goal))
-        yield from got
+        return iter(sorted(castable(), key=lambda p: self.lower_bound(S | p.X, goal)))
 
     def _heuristic(self, S, hminS, m, ready, per_group=3):
         """Large castable sets of m: each stacked group of ready elements cut

@@ -102,20 +102,10 @@ def test_plan_a_layered_instance_file():
 
 
 def test_plan_mesh_parts_with_materials(tmp_path):
-    import numpy as np
+    from meshes import box, write_stl   # tests/core is on sys.path
     # two stacked boxes as binary STL, the second overriding the first where they overlap
-    def box_stl(path, x0, y0, z0, x1, y1, z1):
-        v = np.array([[x, y, z] for x in (x0, x1) for y in (y0, y1) for z in (z0, z1)], float)
-        f = [(0, 2, 3), (0, 3, 1), (4, 5, 7), (4, 7, 6), (0, 1, 5), (0, 5, 4),
-             (2, 6, 7), (2, 7, 3), (0, 4, 6), (0, 6, 2), (1, 3, 7), (1, 7, 5)]
-        with open(path, "wb") as out:
-            out.write(b"\0" * 80 + np.uint32(len(f)).tobytes())
-            for t in f:
-                a, b, c = v[list(t)]
-                n = np.cross(b - a, c - a)
-                out.write(np.concatenate([n / np.linalg.norm(n), a, b, c]).astype("<f4").tobytes() + b"\0\0")
-    box_stl(tmp_path / "body.stl", 0, 0, 0, 30, 20, 12)
-    box_stl(tmp_path / "cap.stl", 0, 0, 6, 30, 20, 12)
+    write_stl(tmp_path / "body.stl", *box(0, 0, 0, 30, 20, 12))
+    write_stl(tmp_path / "cap.stl", *box(0, 0, 6, 30, 20, 12))
     out = tmp_path / "plan.json"
     r = run("plan", f"{tmp_path / 'body.stl'}:resin_white", f"{tmp_path / 'cap.stl'}:silicone_red",
             "--thickness", "3", "--json", str(out))

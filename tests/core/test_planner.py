@@ -2,11 +2,9 @@
 optimality against a brute force on tiny instances, determinism."""
 
 import importlib.util
-import random
 
 import pytest
 from hypothesis import given, settings, assume, HealthCheck, strategies as st
-from shapely.geometry import box
 
 from StackMold.core import planner, planfile, instances, progress, random_instances
 from StackMold.core.model import Plan, Component, RULES
