@@ -53,7 +53,15 @@ class FlatFace:
 
     @classmethod
     def of(cls, geom, circles=()):
-        return cls([(g, list(circles) if i == 0 else []) for i, g in enumerate(_polys(geom))])
+        """The pieces of a shapely geometry, each round hole (x, y, r) in
+        the piece around its centre."""
+        pieces = [(g, []) for g in _polys(geom)]
+        for x, y, r in circles:
+            home = next((cs for g, cs in pieces if g.contains(Point(x, y))), None)
+            if home is None:
+                raise ValueError(f"round hole at ({x:g}, {y:g}) lies in no piece")
+            home.append((x, y, r))
+        return cls(pieces)
 
     @property
     def area(self):
