@@ -19,8 +19,11 @@ baseline (always valid), branches ordered largest castable set first, cured
 sets memoised, branches that strand an element (the stack can no longer come
 down to any compartment it could be poured in, or to a capped element's
 layer) left out, bound = casts so far + a per-material bound on the elements
-left (stacking chains m / m' / m, different top layers). Up to
-COMPLETE_UP_TO elements every castable set is a branch, so a finished search
+left (stacking chains m / m' / m and m on a capped m, different top layers;
+one more where one cast per material would have to start with a pour that
+is impossible now); from BOUND_ORDER_FROM elements left, the branches
+with the lowest bound go first. Up to COMPLETE_UP_TO elements every
+castable set is a branch, so a finished search
 proves the cast count minimal. Beyond, a greedy descent (the largest
 castable sets per material and height, near the lowest empty layer) runs a
 few dozen layers at a time, each chunk from everything below it cured, so a
