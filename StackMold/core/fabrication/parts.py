@@ -18,6 +18,7 @@ the same exact solid.
 import math
 from dataclasses import dataclass, field
 
+import shapely
 from shapely.geometry import Polygon, LineString, Point, box
 from shapely.ops import unary_union, polylabel
 from shapely.prepared import prep
@@ -258,7 +259,6 @@ def place_label(region, text, heights=LABEL_HEIGHTS, pad=0.8, prefer=None):
     Tries the preferred point, the pole of inaccessibility of the largest
     pieces, then a scan of the region, lowest row first."""
     import numpy as np
-    import shapely
     if region is None or region.is_empty:
         return None, None
     inner = region.buffer(-pad, join_style=2)
@@ -397,7 +397,7 @@ def _element_face(e):
         faces = S.faces_from_brep(e.brep)
         if faces:
             return faces[0] if len(faces) == 1 else S.compound(faces)
-    return FlatFace.of(e.polygon)
+    return FlatFace.of(_untouched(e.polygon))
 
 
 def _cavity_faces(layer, min_feature=0.5):
@@ -643,6 +643,7 @@ class _Builder:
             extra_holes = unary_union(holes + [self.slot_geom]) if (holes or self.slots) else Polygon()
             if not extra_holes.is_empty:
                 geom = geom.difference(extra_holes)
+            geom = _untouched(geom)
             holes_area = plain.area - geom.area
             # the solid has true circles: count a vent wholly in the sheet as pi r^2
             for c in self.sheet_holes[k]:
@@ -741,14 +742,21 @@ class _Builder:
         for st in self.history:
             if st.step.get("op") == "insert_prop" and st.step.get("element") not in used:
                 used.append(st.step.get("element"))
-        shrink = o.kerf / 2
         for eid in used:
             e = self.emap.get(eid)
             if e is None:
                 raise StackMoldError(f"the plan inserts a prop for unknown element '{eid}'",
                                      "plan the instance again")
             layer = self.inst.layers[e.layer]
-            geom = e.polygon.buffer(-shrink, join_style=2) if shrink > 0 else e.polygon
+            shrink = o.kerf / 2
+            geom = _untouched(e.polygon.buffer(-shrink, join_style=2) if shrink > 0 else e.polygon)
+            if geom.is_empty:
+                # a sliver narrower than the kerf: cut as drawn, the beam
+                # takes what it takes (the slicer has warned about it)
+                self.warnings.append(f"prop {L.prop_label(eid)} is narrower than the kerf ({o.kerf:g} mm) and is "
+                                     "cut without kerf compensation; block that sliver by hand if it burns away")
+                shrink = 0.0
+                geom = _untouched(e.polygon)
             vents = self.prop_vents.get(eid, [])
             r = o.vent_diameter / 2
             vent_geom = unary_union([Point(x, y).buffer(r, quad_segs=16) for x, y in vents]) if vents else None
@@ -880,7 +888,6 @@ class _Builder:
                 prof = prof.difference(self.slot_geom)
             # on a micrometre grid: a finger cell a rounding error inside the
             # edge would be a hole touching the outline, an invalid face
-            import shapely
             prof = _largest(shapely.set_precision(prof, 1e-6))
             solid = Deferred(_axis_plate, prof, plane, at, thick)
             face = FlatFace.of(prof)     # the flat profile the laser cuts
@@ -957,6 +964,21 @@ class _Builder:
         warnings = list(self.layered.warnings if self.layered else []) + self.warnings
         return Mold(parts, self.t, self.R, self._casts(), self.vents, self.stack_heights,
                     self.fixtures, warnings, self.history)
+
+
+PINCH = 1e-4     # mm
+
+
+def _untouched(geom):
+    """`geom` opened by PINCH mm (shrunk, then grown back with mitred
+    corners, which puts every straight edge back where it was): rings
+    that touch, or pass within a rounding error of each other or of
+    themselves (two holes meeting at a point, a hole pinched in two) are
+    valid for shapely but make an invalid OCCT face, and the opening pulls
+    them apart. Material that thin is not there for the laser anyway."""
+    if geom.is_empty:
+        return geom
+    return geom.buffer(-PINCH, join_style=2).buffer(PINCH, join_style=2)
 
 
 def _axis_plate(prof, plane, at, thick):
