@@ -3,7 +3,8 @@ parts and materials, several sheet thicknesses and kerfs): every build
 either completes with valid, closed solids for every laser part, whose
 volume is its profile's area times the thickness, or fails with a
 StackMoldError. Some seeds once gave a sheet whose holes touch at a point
-(an invalid OCCT face) or a prop narrower than the kerf."""
+(an invalid OCCT face), a prop narrower than the kerf, or a prop whose
+vents overlap."""
 
 import random
 
@@ -18,7 +19,7 @@ from meshes import box  # tests/core is on sys.path
 
 MATERIALS = ["resin_black", "resin_white", "silicone_red", "plaster"]
 # a spread of seeds, and the ones that found the two bugs above
-SEEDS = list(range(0, 24)) + [81, 98, 163, 252, 272, 392]
+SEEDS = list(range(0, 24)) + [81, 98, 163, 252, 272, 392, 796]
 
 
 def sphere(r, n, m):

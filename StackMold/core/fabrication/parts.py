@@ -358,13 +358,19 @@ def _faces_with_vents(pieces, vent_polys, vent_circles, partial=False):
     faces = []
     for g in pieces:
         rings, circles = [], []
-        for ring in g.interiors:
+        interiors = list(g.interiors)
+        for i, ring in enumerate(interiors):
             hole = Polygon(ring)
             hit = None
             for vp, (x, y, r) in zip(vent_polys, vent_circles):
                 if abs(hole.area - vp.area) <= 1e-6 * vp.area and \
                         hole.centroid.distance(Point(x, y)) < 1e-6 and hole.symmetric_difference(vp).area < 1e-6 * vp.area:
-                    hit = (x, y, r)
+                    # the true circle bulges past its 64-gon: it must stay
+                    # clear of the piece's other rings
+                    c = Point(x, y)
+                    others = [g.exterior] + interiors[:i] + interiors[i + 1:]
+                    if all(c.distance(other) > r + VENT_CLEAR for other in others):
+                        hit = (x, y, r)
                     break
             if hit is None:
                 rings.append(ring)
@@ -967,6 +973,7 @@ class _Builder:
 
 
 PINCH = 1e-4     # mm
+VENT_CLEAR = 0.01  # mm, a round vent hole from any other edge of its piece
 
 
 def _untouched(geom):
@@ -991,7 +998,11 @@ def _empty_shape():
 
 def _flat_prop(geom, vents, r):
     """FlatFace of a straight-edged prop with its vent holes as circles;
-    None when a vent is not wholly inside one piece (a boolean shapes it)."""
+    None when a vent is not wholly inside one piece or overlaps another
+    (a boolean shapes them)."""
+    for i, (x, y) in enumerate(vents):
+        if any(math.hypot(x - u, y - v) <= 2 * r + 1e-6 for u, v in vents[:i]):
+            return None
     pieces = [[g, []] for g in _polys(geom)]
     for x, y in vents:
         disc = Point(x, y).buffer(r + 1e-6, quad_segs=16)
