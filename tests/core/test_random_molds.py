@@ -19,7 +19,7 @@ from meshes import box  # tests/core is on sys.path
 
 MATERIALS = ["resin_black", "resin_white", "silicone_red", "plaster"]
 # a spread of seeds, and the ones that found the two bugs above
-SEEDS = list(range(0, 24)) + [81, 98, 163, 252, 272, 392, 796]
+SEEDS = list(range(0, 24)) + [81, 98, 163, 252, 272, 392, 796, 901]
 
 
 def sphere(r, n, m):

@@ -767,8 +767,8 @@ class _Builder:
             r = o.vent_diameter / 2
             vent_geom = unary_union([Point(x, y).buffer(r, quad_segs=16) for x, y in vents]) if vents else None
             face, exact = (None, False) if e.brep else (_flat_prop(geom, vents, r), False)
-            if face is None:
-                face, exact = _element_face(e), bool(e.brep)
+            if e.brep:
+                face, exact = _element_face(e), True
                 if shrink > 0:
                     off = S.offset_face(S.faces_of(_face(face))[0], -shrink) \
                         if len(S.faces_of(_face(face))) == 1 else None
@@ -997,19 +997,28 @@ def _empty_shape():
 
 
 def _flat_prop(geom, vents, r):
-    """FlatFace of a straight-edged prop with its vent holes as circles;
-    None when a vent is not wholly inside one piece or overlaps another
-    (a boolean shapes them)."""
-    for i, (x, y) in enumerate(vents):
-        if any(math.hypot(x - u, y - v) <= 2 * r + 1e-6 for u, v in vents[:i]):
-            return None
+    """FlatFace of a straight-edged prop: each vent wholly inside it and
+    clear of every other vent is a true circle; one that overlaps another
+    or runs off the prop's edge stays the 64-gon the laser outline has
+    there (0.002 mm off the circle for a 3 mm vent). None if nothing is
+    left of the prop."""
+    clear = 2 * r + VENT_CLEAR
+    round_ = [(x, y) for i, (x, y) in enumerate(vents)
+              if all(j == i or math.hypot(x - u, y - v) > clear for j, (u, v) in enumerate(vents))]
     pieces = [[g, []] for g in _polys(geom)]
-    for x, y in vents:
-        disc = Point(x, y).buffer(r + 1e-6, quad_segs=16)
+    for x, y in list(round_):
+        disc = Point(x, y).buffer(r + VENT_CLEAR, quad_segs=16)
         home = next((pc for pc in pieces if pc[0].contains(disc)), None)
         if home is None:
-            return None
-        home[1].append((x, y, r))
+            round_.remove((x, y))
+        else:
+            home[1].append((x, y, r))
+    cut = [Point(x, y).buffer(r, quad_segs=16) for x, y in vents if (x, y) not in round_]
+    if cut:
+        # the others are cut from the polygon, and the circles placed again
+        rest = _untouched(geom.difference(unary_union(cut)))
+        circles = [c for _, cs in pieces for c in cs]
+        pieces = [[g, [c for c in circles if g.contains(Point(c[0], c[1]))]] for g in _polys(rest)]
     if not pieces:
         return None
     return FlatFace([(g, cs) for g, cs in pieces])
