@@ -1,10 +1,11 @@
-"""Whole molds of random unions of boxes and faceted spheres (any number of
-parts and materials, several sheet thicknesses and kerfs): every build
-either completes with valid, closed solids for every laser part, whose
-volume is its profile's area times the thickness, or fails with a
-StackMoldError. Some seeds once gave a sheet whose holes touch at a point
-(an invalid OCCT face), a prop narrower than the kerf, or a prop whose
-vents overlap."""
+"""Whole molds of random unions of boxes and faceted spheres, and of exact
+boxes, cylinders and spheres, with any number of parts and materials and
+several sheet thicknesses and kerfs: every build either completes with
+valid, closed solids for every laser part (for meshes, each of volume
+profile area x thickness), or fails with a StackMoldError. Seeds here once
+gave a sheet whose holes touch at a point (an invalid OCCT face), a prop
+narrower than the kerf, a prop whose vents overlap, and an OCCT crash in
+the kerf offset of a small round hole."""
 
 import random
 
@@ -71,3 +72,37 @@ def test_random_mold_parts_are_valid_solids(seed, tmp_path):
         assert S.is_closed_solid(p.shape), p.id
         area = p.profile.flat.area if p.profile.flat is not None else S.area(p.profile.face)
         assert S.volume(p.shape) == pytest.approx(area * p.profile.thickness, rel=1e-6, abs=1e-9), p.id
+
+
+def random_solids(seed):
+    """Exact boxes, cylinders and spheres (cadquery), the B-rep path."""
+    import cadquery as cq
+    rng = random.Random(seed)
+    specs = []
+    for i in range(rng.randint(1, 4)):
+        x0, y0, z0 = rng.uniform(0, 30), rng.uniform(0, 30), rng.uniform(0, 15)
+        k = rng.random()
+        if k < 0.33:
+            w = cq.Workplane().box(rng.uniform(3, 25), rng.uniform(3, 25), rng.uniform(3, 20), centered=False)
+        elif k < 0.66:
+            w = cq.Workplane().cylinder(rng.uniform(3, 20), rng.uniform(2, 12), centered=(True, True, False))
+        else:
+            w = cq.Workplane().sphere(rng.uniform(3, 12)).translate((0, 0, 12))
+        specs.append(pipeline.PartSpec(w.translate((x0, y0, z0)).val().wrapped, rng.choice(MATERIALS), f"p{i}"))
+    o = pipeline.Options(sheet_thickness=rng.choice([2.0, 3.0]), time_limit=2.0, kerf=rng.choice([0.0, 0.1]))
+    return specs, o
+
+
+# seed 11 has a sheet with a small round hole on which OCCT's 2D offset
+# (the kerf) crashed the process
+@pytest.mark.parametrize("seed", list(range(0, 8)) + [11])
+def test_random_exact_molds_build(seed, tmp_path):
+    specs, o = random_solids(seed)
+    layered = pipeline.make_instance(pipeline.load_parts(specs, o), options=o)
+    plan = pipeline.plan(layered.instance, o)
+    assert pipeline.verify(plan).ok
+    mold = pipeline.make_parts(plan, layered, o)
+    res = pipeline.write_outputs(mold, plan, o, str(tmp_path / "out"), step=False)
+    assert res.report["laser"]["stock_sheets"] >= 1
+    for p in mold.laser_parts():
+        assert S.is_closed_solid(p.shape), p.id

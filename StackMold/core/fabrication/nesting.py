@@ -144,7 +144,8 @@ def part_paths(part, kerf):
                 b = straight[1]
                 bounds = [min(bounds[0], b[0]), min(bounds[1], b[1]), max(bounds[2], b[2]), max(bounds[3], b[3])]
                 continue
-            wires = S.offset_face_wires(f, d)
+            rest, round_holes = S.without_round_holes(f)
+            wires = S.offset_face_wires(rest, d)
             if wires is None:
                 loops = None
                 break
@@ -152,6 +153,8 @@ def part_paths(part, kerf):
                 segs = S.wire_segments(w)
                 if segs:
                     loops.append(segs)
+            # material grows by d: a round hole shrinks on its own, a circle
+            loops.extend([("circle", c, r - d)] for c, r in round_holes if r - d > 1e-6)
     if loops is None:
         geom = prof.geom.buffer(d, join_style=1, quad_segs=8) if d > 0 else prof.geom
         loops = []

@@ -362,6 +362,23 @@ def section_z(shape, z):
 
 # --------------------------------------------------------- kerf offsets in 2D
 
+def without_round_holes(face):
+    """(the face without its holes that are one whole circle, [(center, r)]
+    of those holes). A round hole's kerf offset is just another radius,
+    and OCCT's 2D offset has crashed on faces with small round holes."""
+    outer = outer_wire(face)
+    keep, round_ = [], []
+    for w in inner_wires(face):
+        segs = wire_segments(w)
+        if len(segs) == 1 and segs[0][0] == "circle":
+            round_.append((segs[0][1], segs[0][2]))
+        else:
+            keep.append(w)
+    if not round_:
+        return face, []
+    return face_from_wires(face, outer, keep), round_
+
+
 def offset_face_wires(face, distance):
     """Wires of the face offset by `distance` in its plane (>0 grows the
     material: outlines out, holes in), corners of the grown side rounded
