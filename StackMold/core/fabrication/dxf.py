@@ -11,7 +11,7 @@ from contextlib import contextmanager
 import ezdxf
 from ezdxf import units
 
-from .nesting import arc_sweep
+from ..segments import arc_sweep
 
 CUT, ENGRAVE = "CUT", "ENGRAVE"
 

@@ -18,6 +18,7 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from ..errors import ParameterError
+from ..segments import arc_sweep
 from .. import occ
 
 S = occ.lazy("solids")
@@ -71,17 +72,6 @@ def _loop_area(loop):
             seg = 0.5 * s[2] ** 2 * (sweep - math.sin(sweep))
             a += 2 * seg if s[5] else -2 * seg
     return 0.5 * a
-
-
-def arc_sweep(s):
-    """Positive sweep angle (radians) of an arc segment in its direction."""
-    _, c, r, p0, p1, ccw = s
-    a0 = math.atan2(p0[1] - c[1], p0[0] - c[0])
-    a1 = math.atan2(p1[1] - c[1], p1[0] - c[0])
-    d = (a1 - a0) if ccw else (a0 - a1)
-    while d <= 1e-12:
-        d += 2 * math.pi
-    return d
 
 
 def _ring_loop(coords):

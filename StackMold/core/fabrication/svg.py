@@ -10,7 +10,7 @@ import math
 from html import escape
 
 from ..errors import ParameterError
-from .nesting import arc_sweep
+from ..segments import arc_sweep
 
 # Colour conventions of common laser software. Cut and engrave are told
 # apart by stroke colour; the stroke width is the hairline the software

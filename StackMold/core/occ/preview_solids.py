@@ -29,13 +29,9 @@ FUSE_MAX_FACES = 600   # above this a general fuse costs seconds: show the layer
 
 
 def _face_count(shape):
-    from OCP.TopExp import TopExp_Explorer
     from OCP.TopAbs import TopAbs_FACE
-    e, n = TopExp_Explorer(shape, TopAbs_FACE), 0
-    while e.More():
-        n += 1
-        e.Next()
-    return n
+    from .shapes import explore
+    return sum(1 for _ in explore(shape, TopAbs_FACE))
 
 
 def fuse_all(shapes):

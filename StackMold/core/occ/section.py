@@ -22,12 +22,12 @@ from OCP.GeomAbs import GeomAbs_Line
 from OCP.ShapeAnalysis import ShapeAnalysis_FreeBounds
 from OCP.ShapeUpgrade import ShapeUpgrade_UnifySameDomain
 from OCP.TopAbs import TopAbs_EDGE, TopAbs_FACE, TopAbs_REVERSED, TopAbs_WIRE
-from OCP.TopExp import TopExp_Explorer
 from OCP.TopTools import TopTools_HSequenceOfShape, TopTools_ListOfShape
 from OCP.TopoDS import TopoDS
 from OCP.gp import gp_Dir, gp_Pln, gp_Pnt
 
 from . import shapes
+from .shapes import explore
 
 ANGULAR_DEFLECTION = 0.5   # rad; the chordal tolerance is what usually decides
 WIRE_TOLERANCE = 1e-5      # mm: section edges closer than this are chained
@@ -35,13 +35,6 @@ WIRE_TOLERANCE = 1e-5      # mm: section edges closer than this are chained
 
 def _plane(z):
     return gp_Pln(gp_Pnt(0.0, 0.0, float(z)), gp_Dir(0.0, 0.0, 1.0))
-
-
-def _explore(shape, kind):
-    exp = TopExp_Explorer(shape, kind)
-    while exp.More():
-        yield exp.Current()
-        exp.Next()
 
 
 _FACES = []     # recent shapes sliced: [(shape, faces, z-ranges)], newest last
@@ -89,7 +82,7 @@ def section_edges(shape, z):
     if not sec.IsDone():
         return []
     moved = shapes.translated(sec.Shape(), dz=-float(z))
-    return [TopoDS.Edge_s(e) for e in _explore(moved, TopAbs_EDGE)]
+    return [TopoDS.Edge_s(e) for e in explore(moved, TopAbs_EDGE)]
 
 
 def edge_points(edge, tolerance):
@@ -213,7 +206,7 @@ def face_polygon(face, tolerance=0.05):
     outer = BRepTools.OuterWire_s(face)
     ext = wire_ring(outer, tolerance, face)
     holes = []
-    for w in _explore(face, TopAbs_WIRE):
+    for w in explore(face, TopAbs_WIRE):
         w = TopoDS.Wire_s(w)
         if w.IsSame(outer):
             continue
@@ -225,7 +218,7 @@ def face_polygon(face, tolerance=0.05):
 
 
 def faces_of(shape):
-    return [TopoDS.Face_s(f) for f in _explore(shape, TopAbs_FACE)]
+    return [TopoDS.Face_s(f) for f in explore(shape, TopAbs_FACE)]
 
 
 def _list(shapes_):
@@ -298,4 +291,4 @@ def cut_curves(faces, z, tolerance=0.05):
 
 
 def edges_of(shape):
-    return [TopoDS.Edge_s(e) for e in _explore(shape, TopAbs_EDGE)]
+    return [TopoDS.Edge_s(e) for e in explore(shape, TopAbs_EDGE)]

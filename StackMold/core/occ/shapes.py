@@ -129,13 +129,16 @@ def face_list(shape):
     return [TopoDS.Face_s(m.FindKey(i)) for i in range(1, m.Extent() + 1)]
 
 
-def solid_list(shape):
-    out = []
-    exp = TopExp_Explorer(shape, TopAbs_SOLID)
+def explore(shape, kind):
+    """The sub-shapes of `shape` of TopAbs kind `kind`, in explorer order."""
+    exp = TopExp_Explorer(shape, kind)
     while exp.More():
-        out.append(TopoDS.Solid_s(exp.Current()))
+        yield exp.Current()
         exp.Next()
-    return out
+
+
+def solid_list(shape):
+    return [TopoDS.Solid_s(s) for s in explore(shape, TopAbs_SOLID)]
 
 
 def has_shell(shape):

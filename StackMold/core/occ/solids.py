@@ -28,10 +28,12 @@ from OCP.GProp import GProp_GProps
 from OCP.GeomAbs import GeomAbs_Line, GeomAbs_Circle, GeomAbs_Arc, GeomAbs_Intersection
 from OCP.ShapeUpgrade import ShapeUpgrade_UnifySameDomain
 from OCP.TopAbs import TopAbs_FACE, TopAbs_SOLID, TopAbs_WIRE, TopAbs_REVERSED, TopAbs_EDGE
-from OCP.TopExp import TopExp_Explorer
 from OCP.TopTools import TopTools_ListOfShape
 from OCP.TopoDS import TopoDS, TopoDS_Compound
 from OCP.gp import gp_Pnt, gp_Vec, gp_Dir, gp_Ax2, gp_Ax3, gp_Circ, gp_Trsf, gp_Pln
+
+from ..segments import arc_sweep
+from .shapes import explore
 
 # Tolerance for the fuzzy booleans: the elements of one layer share edges
 # that come from one section, so near-coincident boundaries must merge.
@@ -54,12 +56,7 @@ def shape_from_brep(text):
 # -------------------------------------------------------------- exploration
 
 def faces_of(shape):
-    out = []
-    exp = TopExp_Explorer(shape, TopAbs_FACE)
-    while exp.More():
-        out.append(TopoDS.Face_s(exp.Current()))
-        exp.Next()
-    return out
+    return [TopoDS.Face_s(f) for f in explore(shape, TopAbs_FACE)]
 
 
 def solids_of(shape):
@@ -124,13 +121,9 @@ def is_closed_solid(shape):
     from OCP.TopAbs import TopAbs_SHELL
     from OCP.BRepCheck import BRepCheck_Shell, BRepCheck_NoError
     for so in solids:
-        exp = TopExp_Explorer(so, TopAbs_SHELL)
-        if not exp.More():
+        shells = list(explore(so, TopAbs_SHELL))
+        if not shells or any(BRepCheck_Shell(TopoDS.Shell_s(sh)).Closed() != BRepCheck_NoError for sh in shells):
             return False
-        while exp.More():
-            if BRepCheck_Shell(TopoDS.Shell_s(exp.Current())).Closed() != BRepCheck_NoError:
-                return False
-            exp.Next()
         if volume(so) <= 0:
             return False
     return True
@@ -461,12 +454,7 @@ def _wire_area(wire):
 
 
 def _wires(shape):
-    out = []
-    exp = TopExp_Explorer(shape, TopAbs_WIRE)
-    while exp.More():
-        out.append(exp.Current())
-        exp.Next()
-    return out
+    return list(explore(shape, TopAbs_WIRE))
 
 
 # ------------------------------------------------------------- face -> paths
@@ -569,10 +557,7 @@ def wire_points(wire, deflection=0.02):
         else:
             _, c, r, p0, p1, ccw = s
             a0 = math.atan2(p0[1] - c[1], p0[0] - c[0])
-            a1 = math.atan2(p1[1] - c[1], p1[0] - c[0])
-            sweep = (a1 - a0) if ccw else (a0 - a1)
-            while sweep <= 1e-12:
-                sweep += 2 * math.pi
+            sweep = arc_sweep(s)
             n = _arc_steps(r, sweep, deflection)
             sg = 1.0 if ccw else -1.0
             seq = [(c[0] + r * math.cos(a0 + sg * sweep * i / n), c[1] + r * math.sin(a0 + sg * sweep * i / n))
@@ -592,12 +577,8 @@ def _arc_steps(r, sweep, deflection):
 
 def is_polygonal(face):
     """True when every edge of the face is a straight line."""
-    exp = TopExp_Explorer(face, TopAbs_EDGE)
-    while exp.More():
-        if BRepAdaptor_Curve(TopoDS.Edge_s(exp.Current())).GetType() != GeomAbs_Line:
-            return False
-        exp.Next()
-    return True
+    return all(BRepAdaptor_Curve(TopoDS.Edge_s(e)).GetType() == GeomAbs_Line
+               for e in explore(face, TopAbs_EDGE))
 
 
 def axis_plate(poly, plane, at, thickness):
