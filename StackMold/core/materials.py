@@ -28,25 +28,17 @@ class Material:
         return d
 
     @classmethod
-    def from_json(cls, name, d):
-        if not isinstance(d, dict):
-            raise InputError(f"material '{name}' is not a table of fields",
-                             "give kind, color, density_g_per_ml, cure_minutes")
-        try:
-            return cls(
-                name=name,
-                kind=str(d.get("kind", "resin")),
-                color=_color(d.get("color", "#808080"), name),
-                density_g_per_ml=float(d.get("density_g_per_ml", 1.1)),
-                pot_life_minutes=float(d.get("pot_life_minutes", 20)),
-                cure_minutes=float(d.get("cure_minutes", 240)),
-                dissolvable=bool(d.get("dissolvable", False)),
-                shore=str(d.get("shore", "")),
-                description=str(d.get("description", "")),
-            )
-        except (TypeError, ValueError, OverflowError) as exc:
-            raise InputError(f"material '{name}' has a bad field ({exc})",
-                             "numbers must be numbers, colour '#rrggbb'") from None
+    def from_json(cls, name, d, strict=False):
+        """A material from its table; `strict` for a user's material file
+        (every required field given, no unknown field: a typo must not fall
+        back to a default)."""
+        from .validate import material_fields
+        f = material_fields(name, d, strict=strict)
+        defaults = dict(kind="resin", color="#808080", density_g_per_ml=1.1, pot_life_minutes=20.0,
+                        cure_minutes=240.0, dissolvable=False, shore="", description="")
+        fields = dict(defaults, **{k: f[k] for k in defaults if k in f})
+        fields["color"] = _color(fields["color"], name)
+        return cls(name=name, **fields)
 
 
 def _color(c, name):
@@ -125,7 +117,16 @@ def read_material_file(path):
     if not isinstance(data, dict):
         raise InputError(f"material file {path} must map material names to fields",
                          "see `stackmold materials --json` for the layout")
-    return {name: Material.from_json(name, d) for name, d in data.items()}
+    found, bad = {}, []
+    for name, d in data.items():
+        try:
+            found[name] = Material.from_json(name, d, strict=True)
+        except InputError as exc:
+            bad.append(exc.cause)
+    if bad:
+        raise InputError(f"material file {path}: " + "; ".join(bad),
+                         "see `stackmold materials --json` for the fields and their units")
+    return found
 
 
 DEFAULT = MaterialLibrary()

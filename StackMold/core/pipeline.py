@@ -64,7 +64,8 @@ class Options:
             raise ParameterError(f"time limit {self.time_limit} s is not positive", "give e.g. --time-limit 10")
         if self.margin < 0 or self.kerf < 0 or self.clearance < 0:
             raise ParameterError("margin, kerf and clearance cannot be negative", "use 0 to switch them off")
-        return self
+        from .validate import check_options   # finite and in range, every field
+        return check_options(self)
 
     def with_(self, **kw):
         return replace(self, **kw)

@@ -674,6 +674,10 @@ def instance_problem(g: _Geometry):
             return f"element {e.id} says it is in layer {e.layer} but is listed in layer {g.layer[i]}"
     if g.outline.is_empty:
         return "the sheet outline is empty"
+    from .validate import layer_problem   # heights vs thickness: files can be edited by hand
+    problem = layer_problem(g.inst)
+    if problem:
+        return problem
     if not g.els:
         return "the instance has no elements: there is nothing to cast"
     for i, p in enumerate(g.polys):
@@ -713,6 +717,9 @@ def verify(plan: Plan) -> VerifyResult:
     # meaningless as a whole: report those before simulating anything
     for i, s in enumerate(steps):
         problem = sim.structure_problem(s)
+        if not problem and isinstance(s, dict):
+            from .validate import step_problem
+            problem = step_problem(s)
         if problem:
             op = s.get("op") if isinstance(s, dict) and isinstance(s.get("op"), str) else "?"
             return fail(i, op, problem)
@@ -728,6 +735,10 @@ def verify(plan: Plan) -> VerifyResult:
             tail = ": every element is cured, add a final demold step"
         return fail(None, "demold", "the plan does not end with demold" + tail)
     summary = plan.summary or {}
+    from .validate import summary_problem
+    problem = summary_problem(summary, counts["casts"]) if isinstance(summary, dict) else None
+    if problem:
+        return fail(None, "summary", problem)
     for key in SUMMARY_COUNTS:
         if key in summary:
             v = summary[key]
