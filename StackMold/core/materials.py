@@ -99,12 +99,8 @@ class MaterialLibrary:
 
 def read_material_file(path):
     """{name: Material} from a JSON or TOML file."""
-    try:
-        with open(path, "rb") as f:
-            raw = f.read()
-    except OSError as exc:
-        raise InputError(f"cannot read material file {path}: {exc.strerror}",
-                         "check the path") from None
+    from .inputfiles import read_bytes, MAX_TEXT_BYTES
+    raw = read_bytes(path, "material file", MAX_TEXT_BYTES)
     try:
         if str(path).lower().endswith(".toml"):
             import tomllib

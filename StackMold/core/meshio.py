@@ -86,17 +86,18 @@ def read_mesh(path, scale=1.0):
     as STL stores every triangle's corners separately)."""
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
-    try:
-        with open(path, "rb") as f:
-            data = f.read()
-    except OSError as exc:
-        raise InputError(f"cannot read {path}: {exc.strerror}", "check the path and permissions") from None
+    from .inputfiles import read_bytes
+    data = read_bytes(path, "model")
     if not data.strip():
         raise InputError(f"{path} is empty", "export the model again from your modeller")
     readers = {".stl": _read_stl, ".obj": _read_obj, ".ply": _read_ply, ".3mf": _read_3mf}
     if ext not in readers:
         raise InputError(f"{path}: unknown model format '{ext or 'no extension'}'",
                          "give STEP, BREP, IGES, STL, OBJ, PLY or 3MF")
+    real = None if ext == ".stl" and _binary_stl_size_ok(data) else sniff(data)
+    if real and real != ext:
+        raise InputError(f"{path} is a {_FORMAT_NAMES[real]} file, not {ext[1:].upper()}",
+                         f"rename it to {os.path.splitext(os.path.basename(path))[0]}{real}")
     try:
         V, F = readers[ext](data, path)
     except InputError:
@@ -116,6 +117,33 @@ def read_mesh(path, scale=1.0):
         raise InputError(f"{path} has vertices that are not finite numbers (NaN or infinity)",
                          "the file is damaged: export it again")
     return weld(Mesh(V, F, os.path.splitext(os.path.basename(path))[0]))
+
+
+_FORMAT_NAMES = {".stl": "STL", ".obj": "OBJ", ".ply": "PLY", ".3mf": "3MF", ".step": "STEP"}
+
+
+def _binary_stl_size_ok(data):
+    return len(data) >= 84 and 84 + 50 * struct.unpack_from("<I", data, 80)[0] == len(data)
+
+
+def sniff(data):
+    """The extension the content says it has, where it says so clearly
+    (binary STL has no signature: None), so that a file behind the wrong
+    extension is named for what it is instead of failing deep in a reader."""
+    head = data[:4096].lstrip()
+    low = head.lower()
+    if head.startswith(b"PK\x03\x04"):
+        return ".3mf"
+    if head.startswith(b"ply") and b"end_header" in data[:65536]:
+        return ".ply"
+    if low.startswith(b"iso-10303-21"):
+        return ".step"
+    if low.startswith(b"solid") and b"facet" in data[:4096].lower():
+        return ".stl"
+    if re.search(rb"(?m)^\s*v\s+[-+.\d]", head) and re.search(rb"(?m)^\s*f\s+\d", data[:1 << 20]) \
+            and not b"facet" in low:
+        return ".obj"
+    return None
 
 
 def weld(mesh, tolerance=0.0):
@@ -164,8 +192,10 @@ def _read_stl_binary(data, n):
     return V, np.arange(len(V)).reshape(-1, 3)
 
 
-_FLOAT = rb"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)"
-_VERTEX_RE = re.compile(rb"vertex\s+" + _FLOAT + rb"\s+" + _FLOAT + rb"\s+" + _FLOAT)
+_FLOAT = rb"([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|[-+]?(?:nan|inf(?:inity)?))"
+# STL keywords are case-insensitive in practice (some exporters write upper case)
+_VERTEX_RE = re.compile(rb"vertex\s+" + _FLOAT + rb"\s+" + _FLOAT + rb"\s+" + _FLOAT, re.IGNORECASE)
+_ENDLOOP_RE = re.compile(rb"endloop", re.IGNORECASE)
 
 
 def _read_stl_ascii(data, path):
@@ -173,7 +203,7 @@ def _read_stl_ascii(data, path):
     if len(nums) % 3:
         raise InputError(f"{path}: an ASCII STL facet has {len(nums) % 3} vertices instead of 3",
                          "the file is truncated or damaged: export it again")
-    loops = len(re.findall(rb"endloop", data))
+    loops = len(_ENDLOOP_RE.findall(data))
     if loops * 3 != len(nums):
         raise InputError(f"{path}: {len(nums)} vertices for {loops} facets in an ASCII STL",
                          "the file is truncated or damaged: export it again")
@@ -361,30 +391,54 @@ def _read_3mf(data, path):
     ns = root.tag[1:].split("}")[0] if root.tag.startswith("{") else ""
     q = (lambda t: f"{{{ns}}}{t}") if ns else (lambda t: t)
     unit = _3MF_UNITS.get(root.get("unit", "millimeter"), 1.0)
-    meshes = {}
+    objects = {}   # id -> ("mesh", V, F) or ("components", [(objectid, transform)])
     for obj in root.iter(q("object")):
         mesh = obj.find(q("mesh"))
-        if mesh is None:
+        if mesh is not None:
+            vs = [(float(v.get("x")), float(v.get("y")), float(v.get("z"))) for v in mesh.iter(q("vertex"))]
+            ts = [(int(t.get("v1")), int(t.get("v2")), int(t.get("v3"))) for t in mesh.iter(q("triangle"))]
+            objects[obj.get("id")] = ("mesh", np.array(vs, dtype=float).reshape(-1, 3),
+                                      np.array(ts, dtype=np.int64).reshape(-1, 3))
             continue
-        vs = [(float(v.get("x")), float(v.get("y")), float(v.get("z"))) for v in mesh.iter(q("vertex"))]
-        ts = [(int(t.get("v1")), int(t.get("v2")), int(t.get("v3"))) for t in mesh.iter(q("triangle"))]
-        meshes[obj.get("id")] = (np.array(vs, dtype=float).reshape(-1, 3), np.array(ts, dtype=np.int64).reshape(-1, 3))
+        comps = obj.find(q("components"))
+        if comps is not None:
+            # an assembly: objects placed by transforms (how slicers save multi-part plates)
+            objects[obj.get("id")] = ("components", [(c.get("objectid"), c.get("transform"))
+                                                     for c in comps.iter(q("component"))])
     items = [(it.get("objectid"), it.get("transform")) for it in root.iter(q("item"))] or \
-            [(k, None) for k in meshes]
+            [(k, None) for k in objects]
     Vs, Fs, n = [], [], 0
+
+    def place(oid, m, depth):
+        nonlocal n
+        if depth > 16 or oid not in objects:
+            if depth > 16:
+                raise InputError(f"{path}: the 3MF components nest more than 16 deep (a cycle?)",
+                                 "export the model again")
+            return
+        obj = objects[oid]
+        if obj[0] == "mesh":
+            V = obj[1] @ m[:3, :3] + m[3, :3]
+            Vs.append(V)
+            Fs.append(obj[2] + n)
+            n += len(V)
+        else:
+            for cid, tr in obj[1]:
+                place(cid, _3mf_matrix(tr) @ m, depth + 1)
+
     for oid, tr in items:
-        if oid not in meshes:
-            continue
-        V, F = meshes[oid]
-        if tr:
-            m = np.array([float(x) for x in tr.split()]).reshape(4, 3)   # 3MF: row vectors
-            V = V @ m[:3] + m[3]
-        Vs.append(V)
-        Fs.append(F + n)
-        n += len(V)
+        place(oid, _3mf_matrix(tr), 0)
     if not Vs:
         raise InputError(f"{path}: the 3MF model holds no mesh objects", "export the model again")
     return np.vstack(Vs) * unit, np.vstack(Fs)
+
+
+def _3mf_matrix(text):
+    """A 3MF transform (12 numbers, row vectors) as a 4x4 matrix for v @ M."""
+    m = np.eye(4)
+    if text:
+        m[:, :3] = np.array([float(x) for x in text.split()]).reshape(4, 3)
+    return m
 
 
 # --------------------------------------------------------------- checking
@@ -672,7 +726,10 @@ def repair(mesh, hole_max_fraction=HOLE_MAX_FRACTION):
     if bad.any():
         changes.append(f"dropped {int(bad.sum())} degenerate triangles")
         F = F[~bad]
-    F, dropped = _drop_duplicates(F)
+    F, dropped, kept = _drop_duplicates(F)
+    if kept:
+        changes.append(f"kept one copy of {kept} triangles stored twice, once each way round "
+                       f"(a double-sided surface)")
     if dropped:
         changes.append(f"dropped {dropped} duplicate triangles")
     m = Mesh(V, F, mesh.name)
@@ -702,21 +759,42 @@ def repair(mesh, hole_max_fraction=HOLE_MAX_FRACTION):
 
 def _drop_duplicates(F):
     """Triangles on the same three vertices: copies wound the same way are
-    one triangle; copies wound both ways are a zero-thickness fin and cancel."""
+    one triangle. Copies wound both ways are either a zero-thickness fin
+    inside a body (they cancel) or a surface exported double-sided (one copy
+    stays): whichever leaves fewer edges that are not shared by exactly two
+    triangles. -> (triangles, number dropped, number of two-way pairs kept)."""
     even = ((F[:, 0] < F[:, 1]).astype(int) + (F[:, 1] < F[:, 2]) + (F[:, 2] < F[:, 0])) == 2
     sign = np.where(even, 1, -1)
     _, first, inv = np.unique(np.sort(F, axis=1), axis=0, return_index=True, return_inverse=True)
     if len(first) == len(F):
-        return F, 0
+        return F, 0, 0
     inv = inv.ravel()
     net = np.bincount(inv, weights=sign)
-    keep = np.zeros(len(F), dtype=bool)
-    keep[first] = net != 0
+    both = np.bincount(inv, weights=(sign > 0)) * np.bincount(inv, weights=(sign < 0)) > 0
+    cancel = np.zeros(len(F), dtype=bool)
+    cancel[first] = net != 0
     # Keep a copy wound the way the majority is.
-    flip = keep & (np.sign(net[inv]) != sign)
-    F = F.copy()
-    F[flip] = F[flip][:, ::-1]
-    return F[keep], int(len(F) - keep.sum())
+    flip = cancel & (np.sign(net[inv]) != sign)
+    Fc = F.copy()
+    Fc[flip] = Fc[flip][:, ::-1]
+    cancelled = Fc[cancel]
+    if not both[net == 0].any():
+        return cancelled, int(len(F) - cancel.sum()), 0
+    one = np.zeros(len(F), dtype=bool)
+    one[first] = True
+    single = F[one]          # first copy as stored: its winding is fixed later
+    if _unpaired_edges(single) < _unpaired_edges(cancelled):
+        return single, int(len(F) - one.sum()), int((both & (net == 0)).sum())
+    return cancelled, int(len(F) - cancel.sum()), 0
+
+
+def _unpaired_edges(F):
+    """Edges not shared by exactly two triangles; an empty mesh is worst."""
+    if len(F) == 0:
+        return np.inf
+    E = np.sort(np.concatenate([F[:, [0, 1]], F[:, [1, 2]], F[:, [2, 0]]]), axis=1)
+    _, counts = np.unique(E, axis=0, return_counts=True)
+    return int((counts != 2).sum())
 
 
 def _fix_winding(mesh):

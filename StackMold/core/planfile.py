@@ -260,11 +260,11 @@ def loads(text, library=DEFAULT):
 
 
 def read(path, library=DEFAULT):
+    from .inputfiles import read_bytes, MAX_TEXT_BYTES
     try:
-        with open(path, "rb") as f:
-            raw = f.read()
-    except OSError as exc:
-        raise PlanFileError(f"cannot read {path}: {exc.strerror}", "check the path") from None
+        raw = read_bytes(path, "plan file", MAX_TEXT_BYTES)
+    except InputError as exc:
+        raise PlanFileError(exc.cause, exc.fix) from None
     try:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:

@@ -38,9 +38,8 @@ def read_shape(path):
     """A TopoDS_Shape from a STEP (in mm), BREP or IGES file."""
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
-    if not os.path.isfile(path):
-        raise InputError(f"cannot read {path}: no such file", "check the path")
-    if os.path.getsize(path) == 0:
+    from ..inputfiles import check_regular
+    if check_regular(path, "model") == 0:
         raise InputError(f"{path} is empty", "export the model again from your modeller")
     if ext in (".step", ".stp"):
         Interface_Static.SetCVal_s("xstep.cascade.unit", "MM")
