@@ -12,13 +12,34 @@ from .core.errors import StackMoldError
 
 
 def _vector(text):
+    from .core.validate import vector
     try:
         v = tuple(float(x) for x in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"'{text}' is not X,Y,Z (e.g. 0,0,1)") from None
-    if len(v) != 3 or not any(v):
-        raise argparse.ArgumentTypeError(f"'{text}' is not a non-zero X,Y,Z vector (e.g. 0,0,1)")
-    return v
+    try:
+        return vector(v, "the vector")
+    except StackMoldError as exc:
+        raise argparse.ArgumentTypeError(f"'{text}': {exc}") from None
+
+
+# Options whose value may start with '-' (a vector such as -1,0,0): argparse
+# takes such a word for an option, so it is joined to its flag first.
+_VECTOR_FLAGS = ("--direction",)
+
+
+def _join_negative_values(argv):
+    out, i = [], 0
+    while i < len(argv):
+        a = argv[i]
+        if a in _VECTOR_FLAGS and i + 1 < len(argv) and argv[i + 1][:1] == "-" and argv[i + 1][1:2].isdigit() \
+                or a in _VECTOR_FLAGS and i + 1 < len(argv) and argv[i + 1][:2] == "-.":
+            out.append(f"{a}={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
 
 
 def _bed(text):
@@ -26,9 +47,11 @@ def _bed(text):
         w, h = (float(x) for x in text.lower().split("x"))
     except ValueError:
         raise argparse.ArgumentTypeError(f"'{text}' is not WIDTHxHEIGHT in mm (e.g. 600x400)") from None
-    if w <= 0 or h <= 0:
-        raise argparse.ArgumentTypeError("bed sizes must be positive")
-    return (w, h)
+    from .core.validate import number, MAX_BED
+    try:
+        return tuple(number(x, "a bed side", lo=0.0, hi=MAX_BED, lo_open=True, unit="mm") for x in (w, h))
+    except StackMoldError as exc:
+        raise argparse.ArgumentTypeError(f"'{text}': {exc}") from None
 
 
 def _add_model_options(p):
@@ -139,6 +162,9 @@ def _brushes(args, nparts):
                                  "parts are numbered from 0 in the order given")
         if mode not in ("depth", "chord"):
             raise ParameterError(f"--brush mode '{mode}' is not depth or chord", "use depth or chord")
+        from .core.validate import number
+        depth = number(depth, f"--brush '{spec}': the depth", lo=0.0, hi=1000.0, lo_open=True, unit="mm",
+                       fix="give the depth in mm the material reaches into the part, e.g. 2")
         out.append(Brush(part, faces, mat, depth, mode))
     return out
 
@@ -163,6 +189,16 @@ def _components(args):
         if kind not in components.KINDS:
             raise ParameterError(f"--component kind '{kind}' is not known",
                                  "use one of " + ", ".join(sorted(components.KINDS)))
+        from .core.validate import vector, number
+        for x in point:
+            number(x, f"--component '{spec}': the point's coordinate", lo=-1e6, hi=1e6, unit="mm",
+                   fix="give the point on the model's surface in mm, e.g. 0,0,40")
+        normal = vector(normal, f"--component '{spec}': the normal",
+                        fix="give the outward axis of the component, e.g. 0,0,1")
+        for other in out:
+            if sum((a - b) ** 2 for a, b in zip(other.point, point)) < 1e-6:
+                raise ParameterError(f"--component '{spec}' sits at the same point as {other.id}",
+                                     "give each component its own point on the surface")
         seen[kind] = seen.get(kind, 0) + 1
         out.append(ComponentSpec(f"{kind}_{seen[kind]}", kind, point, normal))
     return out
@@ -217,7 +253,13 @@ def _layered(args, progress):
     opts = _options(args)
     if len(args.inputs) == 1 and args.inputs[0].lower().endswith(".json") and ":" not in os.path.basename(args.inputs[0]):
         doc = planfile.read(args.inputs[0], lib)
-        return Layered(doc.instance if isinstance(doc, Plan) else doc), opts
+        inst = doc.instance if isinstance(doc, Plan) else doc
+        from .core.verify import instance_problem, _Geometry
+        problem = instance_problem(_Geometry(inst))
+        if problem:
+            raise InputError(f"{args.inputs[0]} is not a plannable layered instance: {problem}",
+                             "fix the instance (it is read exactly as stackmold verify reads it)")
+        return Layered(inst), opts
     specs = []
     for text in args.inputs:
         path, sep, mat = text.rpartition(":")
@@ -264,6 +306,8 @@ def _build(args, layered, opts):
     progress = PrintProgress()
     for w in layered.warnings:
         print(f"warning: {w}", file=sys.stderr)
+    from .core import budget
+    budget.check_bed(layered.instance.outline, opts.bed, opts.part_spacing)   # before planning
     plan = pipeline.plan(layered.instance, opts, progress)
     res = pipeline.verify(plan)
     if not res.ok:
@@ -389,7 +433,7 @@ _START = [time.perf_counter()]   # the build time reported includes slicing
 def main(argv=None):
     _START[0] = time.perf_counter()
     p = parser()
-    args = p.parse_args(argv)
+    args = p.parse_args(_join_negative_values(list(sys.argv[1:] if argv is None else argv)))
     if not getattr(args, "func", None):
         p.print_help()
         return 2
@@ -401,6 +445,10 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("stackmold: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader of our output went away (`| head`): not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

@@ -80,6 +80,9 @@ def _direction(tok, text):
     return tuple(d / n)
 
 
+MAX_INDICES = 1 << 25   # faces: more than the largest mesh file StackMold reads can hold
+
+
 def parse_indices(text):
     if not _IDX.match(text.replace(" ", "")):
         raise _bad(text, "is not an index list like 3,5-9")
@@ -91,6 +94,9 @@ def parse_indices(text):
             a, b = (int(x) for x in tok.split("-", 1))
             if b < a:
                 raise _bad(text, f"has the empty range {tok}")
+            if b - a + len(out) >= MAX_INDICES:
+                raise _bad(text, f"names more faces ({b - a + 1 + len(out)}) than any model StackMold "
+                                 f"reads has (at most {MAX_INDICES})")
             out.extend(range(a, b + 1))
         else:
             out.append(int(tok))

@@ -201,9 +201,10 @@ def rotation_to_z(direction):
     """The rotation that maps `direction` to +Z: the smallest turn about the
     axis direction x Z (identity if already +Z; a half turn about X if -Z)."""
     d = np.asarray(direction, dtype=float).ravel()
-    if d.shape != (3,) or not np.isfinite(d).all() or np.linalg.norm(d) < 1e-12:
+    if d.shape != (3,) or not np.isfinite(d).all() or not np.abs(d).max() > 0:
         raise ParameterError(f"cast direction {tuple(direction)} is not a 3D direction",
                              "give three numbers, not all zero, e.g. 0,0,1")
+    d = d / np.abs(d).max()   # a tiny vector still has a direction
     d = d / np.linalg.norm(d)
     z = np.array([0.0, 0.0, 1.0])
     c = float(d @ z)
@@ -439,6 +440,8 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     if n > MAX_LAYERS and not force:
         raise ParameterError(f"{n} layers of {t:g} mm for a model {height:.4g} mm tall (more than {MAX_LAYERS})",
                              "check the thickness and the model's units (try --scale), or confirm with --force")
+    from . import budget
+    budget.check_layers(n, t, height)    # even with force: never past the memory there is
     translation = np.array([0.0, 0.0, offset - lo[2]])
     placed = _move(placed, translation)
     zmids = (np.arange(n) + 0.5) * t
@@ -751,7 +754,11 @@ def _check_on_surface(spec, placed):
 def _component(c, R, translation, t, n):
     """ComponentSpec in the mold frame and its plan entry; the layers are
     set from the fixture once the instance exists."""
+    from .validate import vector
     dims = component_library.dimensions(c.kind, c.dims)
+    vector(c.point if any(c.point) else (1.0, 0.0, 0.0), f"component '{c.id}': its point",
+           fix="give the point on the model's surface in mm")   # finite; the origin is a point too
+    vector(c.normal, f"component '{c.id}': its normal", fix="give its outward axis, e.g. 0,0,1")
     p = R @ np.asarray(c.point, dtype=float) + translation
     nv = R @ np.asarray(c.normal, dtype=float)
     if np.linalg.norm(nv) < 1e-12:

@@ -121,9 +121,12 @@ def load_parts(specs, options=Options(), progress=NULL):
 def make_instance(models, brushes=(), components=(), options=Options(), progress=NULL):
     from . import layering
     """-> model.Layered (its .instance is what the planner plans)."""
+    from . import budget
     options = options.checked()
-    return layering.make_instance(models, list(brushes), list(components), options, progress,
-                                  dissolvable=options.dissolvable, force=options.force)
+    layered = layering.make_instance(models, list(brushes), list(components), options, progress,
+                                     dissolvable=options.dissolvable, force=options.force)
+    budget.check_instance(layered.instance, force=options.force)   # before the costly stages
+    return layered
 
 
 def plan(instance, options=Options(), progress=NULL):
@@ -145,6 +148,8 @@ def make_parts(plan_, layered, options=Options(), progress=NULL, high_fidelity=(
     it is reported in `mold.insert_notes` and the rest stands."""
     from .errors import StackMoldError
     from .fabrication import parts, inserts
+    from . import budget
+    budget.check_bed(plan_.instance.outline, options.bed, options.part_spacing)
     mold = parts.make_parts(plan_, layered, options.checked(), progress)
     mold.insert_notes = []
     for part_index, faces in high_fidelity:
