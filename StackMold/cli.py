@@ -65,7 +65,7 @@ def _add_model_options(p):
                    help="cast direction in the model's frame; it becomes the mold's up (default 0,0,1)")
     p.add_argument("--offset", type=float, metavar="MM", help="layer phase offset in mm, 0 <= offset < thickness")
     p.add_argument("--margin", type=float, metavar="MM", help="sheet wall around the model in mm (default 10)")
-    p.add_argument("--scale", type=float, metavar="F", help="scale meshes by F (STL/PLY/OBJ carry no units)")
+    p.add_argument("--scale", type=float, metavar="F", help="scale every part by F about its origin (STL/PLY/OBJ carry no units; STEP is read in mm)")
     p.add_argument("--repair", action="store_true",
                    help="repair meshes (merge vertices, fix winding, close small holes) and report what changed")
     p.add_argument("--brush", action="append", default=[], metavar="PART:FACES:MATERIAL[:DEPTH[:MODE]]",

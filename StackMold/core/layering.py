@@ -76,8 +76,8 @@ def _library(options):
 
 
 def load_parts(specs, options, progress=NULL):
-    """[PartSpec] -> [Model] in the model frame. Meshes are scaled by
-    options.scale, checked, and repaired when options.repair is set."""
+    """[PartSpec] -> [Model] in the model frame. Every part is scaled by
+    options.scale; meshes are checked, and repaired when options.repair is set."""
     specs = list(specs)
     if not specs:
         raise InputError("no parts given", "give at least one model file with its material")
@@ -104,7 +104,7 @@ def _load_one(spec, index, options):
             return _mesh_model(meshio.read_mesh(path, options.scale), spec.material, name, options)
         from .occ import shapes
         if ext in shapes.BREP_SUFFIXES:
-            return _brep_model(shapes.read_shape(path), spec.material, name, path)
+            return _brep_model(shapes.scaled(shapes.read_shape(path), options.scale), spec.material, name, path)
         if not os.path.exists(path):
             raise InputError(f"cannot read {path}: no such file", "check the path")
         raise InputError(f"{path}: unknown model format '{ext or 'no extension'}'",
@@ -112,7 +112,7 @@ def _load_one(spec, index, options):
     name = name or f"part{index + 1}"
     if isinstance(src, BrepText):
         from .occ import shapes
-        return _brep_model(shapes.from_brep_text(src.text), spec.material, name, name)
+        return _brep_model(shapes.scaled(shapes.from_brep_text(src.text), options.scale), spec.material, name, name)
     if isinstance(src, meshio.Mesh):
         m = meshio.Mesh(src.vertices * options.scale, src.triangles, name)
         return _mesh_model(meshio.weld(m), spec.material, name, options)
@@ -130,7 +130,7 @@ def _load_one(spec, index, options):
     try:
         from .occ import shapes
         if shapes.is_shape(src):
-            return _brep_model(src, spec.material, name, name)
+            return _brep_model(shapes.scaled(src, options.scale), spec.material, name, name)
     except ImportError:
         pass
     raise InputError(f"part '{name}': cannot use a {type(src).__name__} as a model",
@@ -490,6 +490,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
             placed = _move(placed, shift)
             translation = translation + shift
         n = k1 - k0 + 1
+    warnings += _stack_height_warning(n, t, height)
     fills = _dissolvable(objects, options)
     warnings += _part_warnings(placed, sections, objects, n, t, options)
 
@@ -749,6 +750,25 @@ def _check_on_surface(spec, placed):
         raise ParameterError(f"component '{spec.id}' is {best:.1f} mm off the surface of the model",
                              "place it on the surface (pick the point on a face, in the model's frame "
                              "after --scale)")
+
+
+STACK_HEIGHT_WARNING = 0.10   # the cast more than 10 % taller or shorter than the model is worth a word
+
+
+def _stack_height_warning(n, t, height):
+    """The cast is n whole sheets tall: say so when that is far from the
+    model's height, with the thickness that would fit it."""
+    cast = n * t
+    off = (cast - height) / height
+    if abs(off) <= STACK_HEIGHT_WARNING:
+        return []
+    k = max(1, int(round(height / t)))
+    better = height / k
+    sheets = f"{n} sheet{'s' if n > 1 else ''}"
+    return [f"the cast will be {cast:.3g} mm tall ({sheets} of {t:g} mm), {abs(off):.0%} "
+            f"{'taller' if off > 0 else 'shorter'} than the model ({height:.4g} mm); "
+            f"{k} sheet{'s' if k > 1 else ''} of {better:.3g} mm would match it, or scale the model to "
+            f"{cast:.4g} mm"]
 
 
 def _component(c, R, translation, t, n):

@@ -23,7 +23,7 @@ from OCP.TopExp import TopExp, TopExp_Explorer
 from OCP.TopLoc import TopLoc_Location
 from OCP.TopoDS import TopoDS, TopoDS_Shape, TopoDS_Compound
 from OCP.TopTools import TopTools_IndexedMapOfShape
-from OCP.gp import gp_Trsf, gp_Vec
+from OCP.gp import gp_Trsf, gp_Vec, gp_Pnt
 
 from ..errors import InputError
 
@@ -112,6 +112,16 @@ def transformed(shape, rotation=None, translation=(0.0, 0.0, 0.0)):
     trsf.SetValues(R[0, 0], R[0, 1], R[0, 2], t[0],
                    R[1, 0], R[1, 1], R[1, 2], t[1],
                    R[2, 0], R[2, 1], R[2, 2], t[2])
+    return BRepBuilderAPI_Transform(shape, trsf, True).Shape()
+
+
+def scaled(shape, factor):
+    """A copy of `shape` scaled about the origin (a similarity: exact
+    geometry stays exact)."""
+    if factor == 1.0:
+        return shape
+    trsf = gp_Trsf()
+    trsf.SetScale(gp_Pnt(0.0, 0.0, 0.0), float(factor))
     return BRepBuilderAPI_Transform(shape, trsf, True).Shape()
 
 
