@@ -47,9 +47,9 @@ def _bed(text):
         w, h = (float(x) for x in text.lower().split("x"))
     except ValueError:
         raise argparse.ArgumentTypeError(f"'{text}' is not WIDTHxHEIGHT in mm (e.g. 600x400)") from None
-    from .core.validate import number, MAX_BED
+    from .core.validate import number, MAX_BED, MIN_BED
     try:
-        return tuple(number(x, "a bed side", lo=0.0, hi=MAX_BED, lo_open=True, unit="mm") for x in (w, h))
+        return tuple(number(x, "a bed side", lo=MIN_BED, hi=MAX_BED, unit="mm") for x in (w, h))
     except StackMoldError as exc:
         raise argparse.ArgumentTypeError(f"'{text}': {exc}") from None
 

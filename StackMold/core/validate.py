@@ -99,18 +99,19 @@ _OPTION_RANGES = {
     "scale": (0.0, 1e6, True, ""),
     "eps_len": (0.0, 1.0, True, "mm"),
     "eps_area": (0.0, 1.0, True, "mm²"),
-    "chordal_tolerance": (0.0, 10.0, True, "mm"),
+    "chordal_tolerance": (1e-4, 10.0, False, "mm"),
     "min_feature": (0.0, 50.0, False, "mm"),
     "time_limit": (0.0, 1e6, True, "s"),
     "kerf": (0.0, 5.0, False, "mm"),
     "clearance": (0.0, 100.0, False, "mm"),
     "part_spacing": (0.0, 1000.0, False, "mm"),
-    "grid_spacing": (0.0, 1e5, True, "mm"),
-    "vent_diameter": (0.0, 100.0, True, "mm"),
-    "bracket_width": (0.0, 1000.0, True, "mm"),
+    "grid_spacing": (5.0, 1e5, False, "mm"),      # closer break-away lines leave crumbs, not pieces
+    "vent_diameter": (0.5, 100.0, False, "mm"),   # the smallest hole a laser cuts cleanly in sheet stock
+    "bracket_width": (1.0, 1000.0, False, "mm"),
     "spillage": (0.0, 10.0, False, ""),
 }
 MAX_BED = 1e5   # mm: 100 m; no laser bed is larger
+MIN_BED = 10.0  # mm
 
 
 def option_label(field):
@@ -142,7 +143,7 @@ def check_options(opts):
     if len(bed) != 2:
         raise ParameterError(f"{option_label('bed')} {opts.bed!r} is not WIDTH x HEIGHT", "give e.g. 600x400")
     for side in bed:
-        number(side, option_label("bed"), lo=0.0, hi=MAX_BED, lo_open=True, unit="mm", fix="give e.g. 600x400")
+        number(side, option_label("bed"), lo=MIN_BED, hi=MAX_BED, unit="mm", fix="give e.g. 600x400")
     if not isinstance(opts.seed, int) or isinstance(opts.seed, bool):
         raise ParameterError(f"planner seed {opts.seed!r} is not a whole number", "give e.g. 0")
     return opts

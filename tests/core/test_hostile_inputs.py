@@ -248,3 +248,62 @@ def test_scale_applies_to_brep_parts(tmp_path):
     assert full.returncode == half.returncode == 0, full.stderr + half.stderr
     assert full.stdout.startswith("10 layers of 3 mm"), full.stdout[:200]
     assert half.stdout.startswith("5 layers of 3 mm"), half.stdout[:200]
+
+
+# --- fuzz: the numeric options, in process (each run is milliseconds) --------
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from StackMold import cli
+
+NUMBERS = st.one_of(
+    st.floats(allow_nan=True, allow_infinity=True, width=64),
+    st.integers(-10**30, 10**30),
+    st.sampled_from([0, -0.0, 1e-300, 1e300, 5e-324, 0.01, 3, 0.5, 600]),
+)
+
+
+def _main(argv):
+    """cli.main's exit code; argparse refuses a value with exit 2 and its usage line."""
+    import resource as _r
+    soft, hard = _r.getrlimit(_r.RLIMIT_AS)
+    _r.setrlimit(_r.RLIMIT_AS, (MEMORY_LIMIT * 2, hard))   # a blow-up fails the case, not the machine
+    try:
+        return cli.main(argv)
+    except SystemExit as exc:
+        return exc.code
+    finally:
+        _r.setrlimit(_r.RLIMIT_AS, (soft, hard))
+
+
+def _num(x):
+    return repr(x) if isinstance(x, float) else str(x)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(flag=st.sampled_from(["--thickness", "--offset", "--margin", "--time-limit", "--scale"]), value=NUMBERS)
+def test_fuzz_plan_number_options(capsys, flag, value):
+    code = _main(["plan", "--example", "four-layer-ab", "--time-limit", "2", flag, _num(value)])
+    out = capsys.readouterr()
+    assert code in (0, 2), out
+    if code == 2:
+        assert "stackmold plan:" in out.err or "error:" in out.err
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(xyz=st.tuples(NUMBERS, NUMBERS, NUMBERS))
+def test_fuzz_direction(capsys, xyz):
+    code = _main(["plan", "--example", "four-layer-ab", "--direction", ",".join(_num(v) for v in xyz)])
+    out = capsys.readouterr()
+    assert code in (0, 2), out
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(flag=st.sampled_from(["--kerf", "--spacing", "--grid", "--vent", "--bed"]), value=NUMBERS, other=NUMBERS)
+def test_fuzz_build_number_options(tmp_path_factory, capsys, flag, value, other):
+    out_dir = tmp_path_factory.mktemp("fuzz") / "o"
+    text = f"{_num(value)}x{_num(other)}" if flag == "--bed" else _num(value)
+    code = _main(["build", "--example", "four-layer-ab", "--no-step", "--out", str(out_dir), flag, text])
+    out = capsys.readouterr()
+    assert code in (0, 2), out
