@@ -12,7 +12,7 @@ from StackMold.core import layering, pipeline
 from StackMold.core.errors import InputError, MeshError, ParameterError, StackMoldError
 from StackMold.core.pipeline import Brush, BrepText, ComponentSpec, Options, PartSpec
 
-MODELS = Path(__file__).resolve().parents[2].parent / "shared" / "models"
+from public_models import MODELS  # tests/data/models; tests/core is on sys.path
 needs_models = pytest.mark.skipif(not MODELS.is_dir(), reason="shared models folder not present")
 
 

@@ -10,7 +10,7 @@ import pytest
 from StackMold.core import meshio
 from StackMold.core.errors import InputError
 
-MODELS = Path(__file__).resolve().parents[2].parent / "shared" / "models"
+from public_models import MODELS  # tests/data/models; tests/core is on sys.path
 
 
 def box_mesh(x0=0, y0=0, z0=0, x1=10, y1=10, z1=10):

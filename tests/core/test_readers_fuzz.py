@@ -39,7 +39,7 @@ from StackMold.core.model import Instance, Plan
 from StackMold.core.pipeline import Options, PartSpec
 
 REPO = Path(__file__).resolve().parents[2]
-MODELS = REPO.parent / "shared" / "models"
+from public_models import MODELS  # tests/data/models; tests/core is on sys.path
 
 # STACKMOLD_FUZZ_EXAMPLES=2000 for a long hunt; the default keeps the file fast.
 EXAMPLES = int(os.environ.get("STACKMOLD_FUZZ_EXAMPLES", "40"))

@@ -15,7 +15,7 @@ from StackMold.core import brushes, pipeline
 from StackMold.core.errors import MeshError, ParameterError, StackMoldError
 from StackMold.core.pipeline import Brush, Options, PartSpec
 
-MODELS = Path(__file__).resolve().parents[2].parent / "shared" / "models"
+from public_models import MODELS  # tests/data/models; tests/core is on sys.path
 pytestmark = pytest.mark.skipif(not MODELS.is_dir(), reason="shared models folder not present")
 
 TIME_LIMIT = 3.0
