@@ -11,6 +11,7 @@ from PySide import QtCore, QtGui
 
 from ..app import children, convert, steps
 from ..core import planfile, describe
+from .qt_buttons import CloseOnly
 
 HIGHLIGHT = (1.0, 0.85, 0.1)
 SHEET_TRANSPARENCY = 80
@@ -155,7 +156,7 @@ class StepPlayer:
             pass
 
 
-class StepPlayerPanel:
+class StepPlayerPanel(CloseOnly):
     """Task panel: a slider over the steps and the list of instructions."""
 
     def __init__(self, planner):
@@ -204,9 +205,6 @@ class StepPlayerPanel:
                 w.setValue(v)
             w.blockSignals(False)
         self.label.setText(self.player.description(st.index))
-
-    def getStandardButtons(self):
-        return int(QtGui.QDialogButtonBox.Close)
 
     def reject(self):
         self.player.close()

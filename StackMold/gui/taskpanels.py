@@ -13,6 +13,7 @@ from PySide import QtGui
 from ..app import children
 from ..core.materials import DEFAULT
 from .preferences import quantity_box, quantity_value
+from .qt_buttons import OkApplyCancel
 
 # Planner properties shown as Quantity spin boxes, with their label.
 PLANNER_LENGTHS = (("SheetThickness", "Sheet thickness"), ("LayerOffset", "Layer offset"),
@@ -36,7 +37,7 @@ def _vector_row(vec):
     return row, boxes
 
 
-class PlannerTaskPanel:
+class PlannerTaskPanel(OkApplyCancel):   # Ok, Apply (calls apply()), Cancel
     def __init__(self, planner):
         self.planner = planner
         self.form = QtGui.QWidget()
@@ -140,14 +141,6 @@ class PlannerTaskPanel:
         """Apply and recompute, keeping the panel open."""
         self._commit(self._form_values())
         self.refresh()
-
-    def getStandardButtons(self):
-        b = QtGui.QDialogButtonBox
-        return int(b.Ok | b.Apply | b.Cancel)
-
-    def clicked(self, button):
-        if button == int(QtGui.QDialogButtonBox.Apply):
-            self.apply()
 
     def accept(self):
         self._commit(self._form_values())

@@ -1,5 +1,6 @@
-"""Headless FreeCAD for the document tests: FreeCAD's Python modules live in
-/usr/lib/freecad-python3/lib. Without FreeCAD these tests skip, unless
+"""Headless FreeCAD for the document tests: the FreeCAD that freecadcmd (or
+STACKMOLD_FREECAD=/path/to/freecadcmd) names is asked where its Python modules
+live (tests/freecad_env.py). Without FreeCAD these tests skip, unless
 STACKMOLD_REQUIRE_FREECAD=1 (the README's test command) makes that a failure."""
 
 import os
@@ -7,19 +8,27 @@ import sys
 
 import pytest
 
-FREECAD_LIB = os.environ.get("STACKMOLD_FREECAD_LIB", "/usr/lib/freecad-python3/lib")
+import freecad_env
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
-if FREECAD_LIB not in sys.path:
-    sys.path.append(FREECAD_LIB)
-# FreeCAD's own workbench modules (PartDesign...), as FreeCAD puts them on its path.
-FREECAD_MOD = "/usr/share/freecad/Mod"
-if os.path.isdir(FREECAD_MOD) and FREECAD_MOD not in sys.path:
-    sys.path.append(FREECAD_MOD)
+try:
+    _info = freecad_env.probe()
+    FREECAD_LIB = _info["lib"]
+    if FREECAD_LIB not in sys.path:
+        sys.path.append(FREECAD_LIB)
+    # FreeCAD's own workbench modules (PartDesign...), as FreeCAD puts them on its path.
+    FREECAD_MOD = _info["mod"]
+    if os.path.isdir(FREECAD_MOD) and FREECAD_MOD not in sys.path:
+        sys.path.append(FREECAD_MOD)
+except freecad_env.FreeCADNotFound as exc:
+    FREECAD_LIB, _info = f"(no FreeCAD: {exc})", None
 
 try:
+    if _info is None:
+        raise ImportError(FREECAD_LIB)
     import FreeCAD  # noqa: F401
     import Part  # noqa: F401
     FREECAD_ERROR = None
@@ -34,7 +43,7 @@ def _freecad():
         return
     if os.environ.get("STACKMOLD_REQUIRE_FREECAD") == "1":
         pytest.fail(f"STACKMOLD_REQUIRE_FREECAD=1 but FreeCAD cannot be imported from {FREECAD_LIB}: "
-                    f"{FREECAD_ERROR}. Install it with: apt-get install freecad-python3", pytrace=False)
+                    f"{FREECAD_ERROR}. Install it with: apt-get install freecad-python3, or set STACKMOLD_FREECAD=/path/to/freecadcmd", pytrace=False)
     pytest.skip(f"FreeCAD is not importable ({FREECAD_ERROR}); install freecad-python3")
 
 

@@ -148,6 +148,7 @@ def main():
 
     # Planner task panel: editing the mold opens it; Quantity boxes; OK applies and recomputes.
     from StackMold.gui.taskpanels import PlannerTaskPanel, FixtureTaskPanel
+    from StackMold.gui import qt_buttons
     Gui.ActiveDocument.setEdit(planner.Name)
     process_events()
     check("edit opens the planner panel", bool(Gui.Control.activeDialog()))
@@ -165,7 +166,7 @@ def main():
     tp = PlannerTaskPanel(planner)
     dev3 = planner.MaxDeviation.Value
     tp.lengths["SheetThickness"].setProperty("rawValue", 1.5)
-    tp.clicked(int(QtGui.QDialogButtonBox.Apply))
+    tp.clicked(qt_buttons.button("Apply"))   # what FreeCAD passes: a plain int
     check("panel apply shows the deviation", planner.SheetThickness.Value == 1.5
           and planner.MaxDeviation.Value != dev3 and f"{planner.MaxDeviation.Value:.2f} mm" in tp.deviation.text(),
           (dev3, planner.MaxDeviation.Value, tp.deviation.text()))

@@ -1,8 +1,10 @@
 """The workbench in real FreeCAD under Xvfb.
 
 FreeCAD discovers the workbench the way a user installs it: HOME is a
-temporary folder whose ~/.local/share/FreeCAD/Mod/StackMold links to the
-repository. The script (gui_script.py) does the work inside FreeCAD and
+temporary folder whose user Mod folder (asked from FreeCAD: <getUserAppDataDir()>/Mod,
+~/.local/share/FreeCAD/Mod in 0.20-1.0, .../FreeCAD/v1-1/Mod in 1.1) has a
+StackMold link to the repository. The FreeCAD is the one freecadcmd or
+STACKMOLD_FREECAD names (tests/freecad_env.py). The script (gui_script.py) does the work inside FreeCAD and
 writes a JSON verdict; this side checks it.
 """
 
@@ -14,6 +16,8 @@ import sys
 
 import pytest
 
+import freecad_env
+
 pytestmark = [pytest.mark.gui, pytest.mark.slow]
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -21,7 +25,11 @@ SCRIPT = os.path.join(ROOT, "tests", "gui", "gui_script.py")
 
 
 def _missing():
-    return [t for t in ("xvfb-run", "freecad") if shutil.which(t) is None]
+    try:
+        gui = freecad_env.freecad_gui()
+    except freecad_env.FreeCADNotFound:
+        gui = None
+    return [t for t, ok in (("xvfb-run", shutil.which("xvfb-run")), ("freecad", gui)) if not ok]
 
 
 @pytest.fixture
@@ -43,7 +51,7 @@ def _site_packages():
 
 def _headless_mold_file(path):
     """A small mold saved by headless FreeCAD (no view providers in it)."""
-    lib = "/usr/lib/freecad-python3/lib"
+    lib = freecad_env.probe()["lib"]
     if lib not in sys.path:
         sys.path.append(lib)
     if ROOT not in sys.path:
@@ -66,9 +74,7 @@ def _headless_mold_file(path):
 
 def test_workbench_in_freecad(gui_tools, tmp_path):
     home = tmp_path / "home"
-    mod = home / ".local" / "share" / "FreeCAD" / "Mod"
-    mod.mkdir(parents=True)
-    os.symlink(ROOT, mod / "StackMold")
+    home.mkdir()
     out = tmp_path / "out"
     result = tmp_path / "result.json"
     headless = tmp_path / "headless.FCStd"
@@ -85,7 +91,11 @@ def test_workbench_in_freecad(gui_tools, tmp_path):
     })
     env.pop("XDG_CONFIG_HOME", None)
     env.pop("XDG_DATA_HOME", None)
-    cmd = ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", "freecad", SCRIPT]
+    mod = freecad_env.user_mod_folder(env)
+    assert mod.startswith(str(home)), mod
+    os.makedirs(mod, exist_ok=True)
+    os.symlink(ROOT, os.path.join(mod, "StackMold"))
+    cmd = ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", freecad_env.freecad_gui(), SCRIPT]
     try:
         proc = subprocess.run(cmd, env=env, cwd=str(tmp_path), capture_output=True, text=True, timeout=300)
     except subprocess.TimeoutExpired as exc:
