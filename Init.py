@@ -5,6 +5,8 @@ import FreeCAD
 
 try:
     import StackMold.deps
+    # FreeCAD's AdditionalPythonPackages folder (where the workbench installs
+    # its pinned packages) or .venv beside the workbench, before FreeCAD's Python.
     StackMold.deps.ensure()
 except Exception as exc:  # never stop FreeCAD from starting
     FreeCAD.Console.PrintWarning(f"StackMold: {exc}\n")

@@ -13,12 +13,26 @@ class StackMoldWorkbench(Gui.Workbench):
         self.__class__.Icon = StackMold.icon("StackMold")
 
     def Initialize(self):
+        # First activation: without cadquery/OCP/shapely/svgwrite/ezdxf (an Addon
+        # Manager install), offer to install the pinned set into FreeCAD's
+        # AdditionalPythonPackages folder; the commands need them.
+        import FreeCAD
+        from StackMold.gui import install_dialog
+        if not install_dialog.offer(Gui.getMainWindow()):
+            import StackMold.deps
+            FreeCAD.Console.PrintError(
+                "StackMold: missing Python packages " + ", ".join(StackMold.deps.missing())
+                + "; restart FreeCAD and activate StackMold to install them.\n")
+            return
         import StackMold.gui.commands as commands
         commands.register()
+        self.__class__.ready = True
         self.appendToolbar("StackMold", commands.TOOLBAR)
         self.appendMenu("StackMold", commands.MENU)
 
     def ContextMenu(self, recipient):
+        if not getattr(self, "ready", False):
+            return
         import StackMold.gui.commands as commands
         if recipient == "Tree":
             self.appendContextMenu("StackMold", commands.TOOLBAR)

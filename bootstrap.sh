@@ -91,9 +91,9 @@ test_freecad1() {
   versions=$(chroot "$dir" /usr/bin/env -i HOME=/root PATH=/usr/bin:/bin /bin/bash -c \
     'freecadcmd -c "import FreeCAD, sys; print(\"FreeCAD\", \".\".join(FreeCAD.Version()[:3]), \"| Python\", sys.version.split()[0])" 2>/dev/null | grep ^FreeCAD;
      python3 -c "import PySide2, PySide2.QtCore as c; print(\"PySide2\", PySide2.__version__, \"| Qt\", c.qVersion())" 2>/dev/null;
-     echo "Debian $(cat /etc/debian_version)"' | paste -sd' ' - || true)
+     echo "Debian $(cat /etc/debian_version)"' | paste -sd'|' - | sed 's/|/ | /g' || true)
   echo "== test-freecad1: $versions; exit $rc after $((SECONDS - start)) s; log $log"
-  echo "== $(grep -E '^=+ .*(passed|failed|error).* =+$' "$log" | tail -n1)"
+  echo "== $(grep -E '[0-9]+ (passed|failed|errors?)' "$log" | tail -n1)"
   return "$rc"
 }
 

@@ -11,6 +11,7 @@
   <url type="readme">https://github.com/stackmold/StackMold/blob/main/README.md</url>
   <icon>resources/icons/StackMold.svg</icon>
   <freecadmin>0.20.0</freecadmin>
+  <pythonmin>3.11</pythonmin>
   <tag>mold</tag>
   <tag>casting</tag>
   <tag>laser cutting</tag>
@@ -23,12 +24,12 @@
       <subdirectory>./</subdirectory>
       <icon>resources/icons/StackMold.svg</icon>
       <freecadmin>0.20.0</freecadmin>
-      <depend type="python">cadquery</depend>
-      <depend type="python">OCP</depend>
-      <depend type="python">shapely</depend>
+      <pythonmin>3.11</pythonmin>
+      <!-- Only what the Addon Manager resolves correctly (FreeCAD ships numpy).
+           cadquery, cadquery-ocp, shapely, svgwrite and ezdxf, pinned, are
+           installed by the workbench itself on its first activation into
+           FreeCAD's AdditionalPythonPackages folder (StackMold/installer.py). -->
       <depend type="python">numpy</depend>
-      <depend type="python">svgwrite</depend>
-      <depend type="python">ezdxf</depend>
     </workbench>
   </content>
 </package>

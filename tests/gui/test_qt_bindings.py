@@ -7,7 +7,8 @@ bindings, with real QDialogButtonBox widgets on Qt's offscreen platform:
   out like FreeCAD 1.1's (PySide.QtGui = PySide6.QtGui + PySide6.QtWidgets).
 
 Under PySide6, int(QDialogButtonBox.Ok | ...) raises TypeError; the panels
-must hand FreeCAD plain ints all the same. Never skipped: if pip cannot
+must hand FreeCAD plain ints all the same. The dependency install dialog
+(StackMold/gui/install_dialog.py) runs under both too, with a stand-in pip. Never skipped: if pip cannot
 install PySide6 the test fails with pip's message.
 """
 
@@ -76,11 +77,52 @@ print("RESULT " + json.dumps(out))
 """
 
 
-def _run(python, pythonpath):
+# The install dialog's progress and result, with a stand-in pip (no network).
+DIALOG_CHILD = r"""
+import json, os, sys
+from PySide import QtCore, QtGui
+app = QtGui.QApplication.instance() or QtGui.QApplication([])
+from StackMold.gui import install_dialog
+out = {}
+for name in ("good", "bad"):
+    dlg = install_dialog.InstallDialog(os.path.join(sys.argv[1], name), os.path.join(sys.argv[1], "t-" + name))
+    loop = QtCore.QEventLoop()
+    dlg.proc.finished.connect(lambda *a: QtCore.QTimer.singleShot(0, loop.quit))
+    QtCore.QTimer.singleShot(60000, loop.quit)
+    dlg.start()
+    (getattr(loop, "exec", None) or loop.exec_)()
+    out[name] = {"ok": dlg.ok, "status": dlg.status.text(), "log": dlg.log.toPlainText(),
+                 "button": dlg.button.text(), "bar": [dlg.bar.value(), dlg.bar.maximum()]}
+print("RESULT " + json.dumps(out))
+"""
+
+
+def _fake_pips(folder):
+    for name, rc in (("good", 0), ("bad", 3)):
+        f = folder / name
+        f.write_text("#!/bin/sh\necho Collecting cadquery==2.8.0\necho Downloading cadquery-2.8.0.whl\n"
+                     + ("echo Successfully installed cadquery-2.8.0\n" if rc == 0 else
+                        "echo 'ERROR: No matching distribution found for cadquery==2.8.0' >&2\n")
+                     + f"exit {rc}\n")
+        f.chmod(0o755)
+
+
+def _check_dialog(res):
+    good, bad = res["good"], res["bad"]
+    assert good["ok"] is True and bad["ok"] is False
+    for r in (good, bad):
+        assert "--target" in r["log"] and "Collecting cadquery==2.8.0" in r["log"]    # progress shown
+        assert r["button"] == "Close" and r["bar"] == [1, 1]
+    assert good["status"].startswith("Installed into") and "t-good" in good["status"]
+    assert "pip failed (exit 3)" in bad["status"] and "ERROR: No matching distribution" in bad["log"]
+
+
+def _run(python, pythonpath, child=None, args=()):
     env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "QT_"))}
     env.update(QT_QPA_PLATFORM="offscreen", PYTHONPATH=os.pathsep.join([ROOT] + pythonpath),
                PYTHONNOUSERSITE="1")
-    proc = subprocess.run([python, "-c", CHILD], env=env, capture_output=True, text=True, timeout=300)
+    proc = subprocess.run([python, "-c", child or CHILD, *args], env=env, capture_output=True, text=True,
+                          timeout=300)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
     assert proc.returncode == 0 and lines, f"exit {proc.returncode}:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
     return json.loads(lines[-1][len("RESULT "):])
@@ -106,15 +148,19 @@ def _pyside6_python():
     return py
 
 
-@pytest.mark.slow
-def test_task_panel_buttons_under_pyside6(tmp_path):
+def _pyside6_shim(tmp_path):
     # FreeCAD 1.1's shim: PySide.QtGui holds PySide6's QtGui and QtWidgets classes.
     shim = tmp_path / "shim" / "PySide"
     shim.mkdir(parents=True)
     (shim / "__init__.py").write_text("from PySide6 import __version__\n")
     (shim / "QtCore.py").write_text("from PySide6.QtCore import *\n")
     (shim / "QtGui.py").write_text("from PySide6.QtGui import *\nfrom PySide6.QtWidgets import *\n")
-    res = _run(_pyside6_python(), [str(tmp_path / "shim")])
+    return str(tmp_path / "shim")
+
+
+@pytest.mark.slow
+def test_task_panel_buttons_under_pyside6(tmp_path):
+    res = _run(_pyside6_python(), [_pyside6_shim(tmp_path)])
     assert res["binding"].startswith("PySide6.")
     assert res["plain_int_raises"]     # the bug this guards against
     _check(res)
@@ -125,3 +171,16 @@ def test_task_panel_buttons_under_freecads_pyside2():
     res = _run(info["python"], [info["ext"], info["lib"]])
     assert res["binding"].startswith("PySide2.")
     _check(res)
+
+
+@pytest.mark.slow
+def test_install_dialog_progress_and_result_under_pyside6(tmp_path):
+    _fake_pips(tmp_path)
+    _check_dialog(_run(_pyside6_python(), [_pyside6_shim(tmp_path)], DIALOG_CHILD, [str(tmp_path)]))
+
+
+def test_install_dialog_progress_and_result_under_freecads_pyside2(tmp_path):
+    _fake_pips(tmp_path)
+    info = freecad_env.probe()
+    # No FreeCAD lib on the path: the dialog needs only Qt (and says "restart" when deps stay missing).
+    _check_dialog(_run(info["python"], [info["ext"]], DIALOG_CHILD, [str(tmp_path)]))
