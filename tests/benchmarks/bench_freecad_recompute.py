@@ -15,7 +15,10 @@ import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 sys.path.insert(0, ROOT)
-sys.path.append("/usr/lib/freecad-python3/lib")
+sys.path.insert(0, os.path.join(ROOT, "tests"))
+import freecad_env  # noqa: E402
+
+sys.path.append(freecad_env.probe()["lib"])
 
 import FreeCAD  # noqa: E402
 
@@ -31,7 +34,7 @@ def row(label, planner, wall):
           f"children={n:4d}   {split}")
 
 
-SHARED_MODELS = os.path.join(os.path.dirname(ROOT), "shared", "models")
+MODELS = os.path.join(ROOT, "tests", "data", "models")
 
 
 def real_model_mold(doc):
@@ -40,7 +43,7 @@ def real_model_mold(doc):
     import Part
     from StackMold.core import brushes
     from StackMold.core.occ import shapes
-    path = os.path.join(SHARED_MODELS, "featuretype.STEP")
+    path = os.path.join(MODELS, "featuretype.STEP")
     shape = Part.read(path)   # scale() keeps planes and cylinders exact (transformGeometry would not)
     bb = shape.BoundBox
     k = 100.0 / max(bb.XLength, bb.YLength, bb.ZLength)

@@ -19,7 +19,7 @@ duplicate triangles are repaired once (as `--repair` does) and every tool
 gets the same repaired mesh, so they all cut the same closed surface.
 
 The peers run in their own interpreters as subprocesses that print JSON:
-FreeCAD in /usr/bin/python3, trimesh and Lamina each in a venv of their own
+FreeCAD in its own Python (asked from freecadcmd or STACKMOLD_FREECAD), trimesh and Lamina each in a venv of their own
 under $STACKMOLD_BENCH_DIR (default: <system temp>/stackmold-bench), made on
 the first run and reused later. Neither is a dependency of StackMold. A peer
 that cannot be installed or run is reported as "peer unavailable: why".
@@ -44,13 +44,18 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "tests"))
 
 from StackMold.core import meshio, slicer  # noqa: E402
+import freecad_env  # noqa: E402
 
-MODELS = REPO.parent / "shared" / "models"
+MODELS = REPO / "tests" / "data" / "models"
 WORK = Path(os.environ.get("STACKMOLD_BENCH_DIR", Path(tempfile.gettempdir()) / "stackmold-bench"))
-FREECAD_PYTHON = "/usr/bin/python3"
-FREECAD_LIB = "/usr/lib/freecad-python3/lib"
+try:
+    _FC = freecad_env.probe()
+    FREECAD_PYTHON, FREECAD_LIB, FREECAD_WHY = _FC["python"], _FC["lib"], None
+except freecad_env.FreeCADNotFound as _exc:
+    FREECAD_PYTHON, FREECAD_LIB, FREECAD_WHY = "", "", str(_exc)
 
 HEIGHT = 100.0       # mm, every model
 THICKNESS = 3.0      # mm sheets -> 33 layers
@@ -228,8 +233,8 @@ def run_peer(python, script, job, timeout=1800, env=None):
 
 
 def freecad_available():
-    if not os.path.exists(FREECAD_PYTHON):
-        return f"{FREECAD_PYTHON} not found"
+    if FREECAD_WHY or not os.path.exists(FREECAD_PYTHON):
+        return FREECAD_WHY or f"{FREECAD_PYTHON} not found"
     r = subprocess.run([FREECAD_PYTHON, "-c", f"import sys; sys.path.append({FREECAD_LIB!r}); "
                         "import FreeCAD, Mesh, Part"], capture_output=True, text=True)
     if r.returncode != 0:
@@ -398,7 +403,8 @@ def main(argv=None):
         job["brep"] = {"path": str(brep_path), "scale": s, "translate": list(t), "z": PLANES.tolist()}
     if not fc_why:
         print("FreeCAD ...", flush=True)
-        fc, fc_why = run_peer(FREECAD_PYTHON, "freecad_slice.py", job)
+        fc, fc_why = run_peer(FREECAD_PYTHON, "freecad_slice.py", job,
+                              env=dict(os.environ, STACKMOLD_FREECAD_LIB=FREECAD_LIB))
     tm_py, tm_why = peer_venv("venv-trimesh", install=not args.no_install)
     tm = None
     if tm_py:

@@ -1,4 +1,4 @@
-"""Every public model of shared/models through the pipeline (load_parts ->
+"""Every public model of tests/data/models through the pipeline (load_parts ->
 make_instance -> plan -> verify) at 3 mm sheets: as one material, with a
 second material brushed on (a top cap), and with a third (a bottom band
 too). Models smaller than 60 mm are scaled to 100 mm (mesh files carry no
@@ -32,7 +32,7 @@ from StackMold.core import brushes, pipeline  # noqa: E402
 from StackMold.core.errors import StackMoldError  # noqa: E402
 from StackMold.core.pipeline import Brush, Options, PartSpec  # noqa: E402
 
-MODELS = ROOT.parent / "shared" / "models"
+MODELS = ROOT / "tests" / "data" / "models"
 TARGET_S = 10.0
 MIN_SIZE, SIZE = 60.0, 100.0     # mm: smaller models are scaled to SIZE
 UP = {"bunny.ply": (0.0, 1.0, 0.0)}   # the scan is Y-up; the rest are Z-up

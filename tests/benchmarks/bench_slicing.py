@@ -6,7 +6,8 @@ same meshes.
     .venv/bin/python tests/benchmarks/bench_slicing.py [--trimesh PYTHON]
 
 --trimesh names a Python that has trimesh (a throwaway venv; trimesh is
-never a dependency of StackMold). FreeCAD runs under /usr/bin/python3.
+never a dependency of StackMold). FreeCAD runs under its own Python (asked from
+freecadcmd or STACKMOLD_FREECAD: tests/freecad_env.py).
 """
 
 import argparse
@@ -21,11 +22,13 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
 
 from StackMold.core import examples, layering, meshio, slicer  # noqa: E402
 from StackMold.core.pipeline import Options, PartSpec  # noqa: E402
+import freecad_env  # noqa: E402
 
-MODELS = ROOT.parent / "shared" / "models"
+MODELS = ROOT / "tests" / "data" / "models"
 
 
 def best(fn, repeat=5):
@@ -169,8 +172,12 @@ def main():
                 print(f"trimesh section_multiplane {label}: {run_other(args.trimesh, TRIMESH, npz)}")
             else:
                 print(f"trimesh: not run (no {args.trimesh}; make a throwaway venv with trimesh)")
-            print(f"FreeCAD Mesh.crossSections {label}: "
-                  f"{run_other('/usr/bin/python3', FREECAD, npz, '/usr/lib/freecad-python3/lib')}")
+            try:
+                fc = freecad_env.probe()
+                fc_run = run_other(fc["python"], FREECAD, npz, fc["lib"])
+            except freecad_env.FreeCADNotFound as exc:
+                fc_run = f"not run ({exc})"
+            print(f"FreeCAD Mesh.crossSections {label}: {fc_run}")
 
 
 if __name__ == "__main__":

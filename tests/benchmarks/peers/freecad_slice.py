@@ -1,6 +1,6 @@
 """FreeCAD's own slicing, timed in FreeCAD's interpreter (run by
-bench_peers.py with /usr/bin/python3; FreeCAD's libraries are added to the
-path here). Reads a job JSON (argv[1]) and prints one JSON line:
+bench_peers.py with FreeCAD's own Python; FreeCAD's library folder, asked
+from freecadcmd, comes in STACKMOLD_FREECAD_LIB and is added to the path here). Reads a job JSON (argv[1]) and prints one JSON line:
 
   meshes: Mesh.crossSections at every plane, then each plane's polylines
           made into faces (Part.makeFace with the bullseye face maker,
@@ -11,10 +11,11 @@ path here). Reads a job JSON (argv[1]) and prints one JSON line:
 """
 
 import json
+import os
 import sys
 import time
 
-FREECAD_LIB = "/usr/lib/freecad-python3/lib"
+FREECAD_LIB = os.environ["STACKMOLD_FREECAD_LIB"]
 if FREECAD_LIB not in sys.path:
     sys.path.append(FREECAD_LIB)
 
