@@ -50,12 +50,14 @@ test_freecad1() {
   if [ ! -f "$dir/.stackmold-base" ]; then
     command -v debootstrap >/dev/null || { apt-get update -q; apt-get install -y -q debootstrap; }
     echo "== debootstrap trixie from $mirror into $dir"
-    rm -rf "$dir"     # a half-made chroot from an interrupted run
+    # A half-made chroot from an interrupted run: never follow its mounts of /dev, /proc, /sys.
+    for m in dev/shm dev/pts dev sys proc; do mountpoint -q "$dir/$m" 2>/dev/null && umount -l "$dir/$m"; done
+    rm -rf --one-file-system "$dir"
     debootstrap --variant=minbase --include=ca-certificates trixie "$dir" "$mirror"
     touch "$dir/.stackmold-base"
   fi
-  local mounted=()
-  undo_mounts() { local m; for m in "${mounted[@]}"; do umount -l "$m" 2>/dev/null || true; done; }
+  mounted=()    # global: the EXIT trap runs after this function has returned
+  undo_mounts() { local m; for m in "${mounted[@]}"; do umount -l "$m" 2>/dev/null || true; done; mounted=(); }
   trap undo_mounts EXIT
   local m
   for m in proc sys dev dev/pts dev/shm; do
@@ -83,15 +85,18 @@ test_freecad1() {
     (cd "$root" && tar --exclude=./.venv -cf - .) | tar -xf - -C "$dest"
   fi
   local start=$SECONDS log="$dir/root/stackmold-test.log" rc=0
+  set +e
   chroot "$dir" /usr/bin/env -i HOME=/root LANG=C.UTF-8 TERM=dumb \
       PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin \
-      /bin/bash -c 'cd /root/StackMold && ./bootstrap.sh test "$@"' bash "$@" 2>&1 | tee "$log" || true
+      /bin/bash -c 'cd /root/StackMold && ./bootstrap.sh test "$@"' bash "$@" 2>&1 | tee "$log"
   rc=${PIPESTATUS[0]}
+  set -e
   local versions
   versions=$(chroot "$dir" /usr/bin/env -i HOME=/root PATH=/usr/bin:/bin /bin/bash -c \
-    'freecadcmd -c "import FreeCAD, sys; print(\"FreeCAD\", \".\".join(FreeCAD.Version()[:3]), \"| Python\", sys.version.split()[0])" 2>/dev/null | grep ^FreeCAD;
-     python3 -c "import PySide2, PySide2.QtCore as c; print(\"PySide2\", PySide2.__version__, \"| Qt\", c.qVersion())" 2>/dev/null;
-     echo "Debian $(cat /etc/debian_version)"' | paste -sd'|' - | sed 's/|/ | /g' || true)
+    'freecadcmd -c "import FreeCAD, sys; print(\"FreeCAD\", \".\".join(FreeCAD.Version()[:3]) + \", Python\", sys.version.split()[0])" 2>/dev/null | grep ^FreeCAD;
+     python3 -c "import PySide2, PySide2.QtCore as c; print(\"PySide2\", PySide2.__version__ + \", Qt\", c.qVersion())" 2>/dev/null;
+     echo "Debian $(cat /etc/debian_version)"' | paste -sd';' - | sed 's/;/; /g' || true)
+  undo_mounts
   echo "== test-freecad1: $versions; exit $rc after $((SECONDS - start)) s; log $log"
   echo "== $(grep -E '[0-9]+ (passed|failed|errors?)' "$log" | tail -n1)"
   return "$rc"
