@@ -65,7 +65,11 @@ def _add_model_options(p):
 
 
 def _add_build_options(p):
-    p.add_argument("--out", metavar="DIR", required=True, help="folder for the outputs (replaced only when complete)")
+    p.add_argument("--out", metavar="DIR", required=True,
+                   help="folder for the outputs: a new folder, or one an earlier build wrote (its "
+                        ".stackmold-manifest.json lists the files; only those are replaced, when the new ones "
+                        "are complete, and anything else in it stays). A non-empty folder StackMold did not "
+                        "write, the current folder and an input's folder are refused")
     p.add_argument("--kerf", type=float, metavar="MM", help="laser kerf in mm (default 0.1; 0 = off)")
     p.add_argument("--bed", type=_bed, metavar="WxH", help="laser bed / stock sheet size in mm (default 600x400)")
     p.add_argument("--spacing", type=float, metavar="MM", help="gap between nested parts (default 3)")
@@ -236,6 +240,9 @@ def cmd_plan(args):
     from .core.progress import PrintProgress
     progress = PrintProgress() if args.verbose else None
     from .core.progress import NULL
+    if args.json is not None:    # refuse a bad output path before the slow part
+        from .core import outdir
+        outdir.check_file(args.json, _input_paths(args), overwrite=args.overwrite)
     layered, opts = _layered(args, progress or NULL)
     for w in layered.warnings:
         print(f"warning: {w}", file=sys.stderr)
@@ -244,8 +251,10 @@ def cmd_plan(args):
     print(f"{len(inst.layers)} layers of {inst.sheet_thickness:g} mm, "
           f"{sum(len(l.elements) for l in inst.layers)} elements, materials: {', '.join(inst.used_materials())}")
     print(describe_plan(plan))
-    if args.json:
-        planfile.write(plan, args.json)
+    if args.json is not None:
+        from .core import outdir
+        path = outdir.check_file(args.json, _input_paths(args), overwrite=args.overwrite)
+        outdir.write_atomic(path, planfile.dumps(plan))
         print(f"plan written to {args.json}")
     return 0
 
@@ -272,8 +281,9 @@ def _build(args, layered, opts):
     mold = pipeline.make_parts(plan, layered, opts, progress, high_fidelity=_inserts(args, layered))
     for w in mold.insert_notes:
         print(f"warning: {w}", file=sys.stderr)
-    result = pipeline.write_outputs(mold, plan, opts, args.out, progress,
-                                    step=not args.no_step, all_stl=args.all_stl)
+    from .core.fabrication import outputs
+    result = outputs.write_outputs(mold, plan, opts.checked(), args.out, progress, step=not args.no_step,
+                                   all_stl=args.all_stl, inputs=_input_paths(args))
     print(describe_plan(plan))
     print(f"\nmold written to {os.path.abspath(args.out)} in {time.perf_counter() - _START[0]:.1f} s:")
     for f in getattr(result, "files", []):
@@ -281,8 +291,27 @@ def _build(args, layered, opts):
     return 0
 
 
+def _input_paths(args):
+    """The files a command reads (FILE of FILE:MATERIAL, a .json, --materials)."""
+    out = []
+    for text in getattr(args, "inputs", None) or []:
+        path = text if text.lower().endswith(".json") and ":" not in os.path.basename(text) else text.rpartition(":")[0]
+        if path:
+            out.append(path)
+    if getattr(args, "materials", None):
+        out.append(args.materials)
+    return out
+
+
+def _check_out(args):
+    """Refuse a bad --out before slicing and planning (core/outdir.py)."""
+    from .core import outdir
+    outdir.check_folder(args.out, _input_paths(args))
+
+
 def cmd_build(args):
     from .core.progress import PrintProgress
+    _check_out(args)
     layered, opts = _layered(args, PrintProgress())
     return _build(args, layered, opts)
 
@@ -300,6 +329,7 @@ def cmd_demo(args):
     args.inputs, args.brush = [], []   # demo takes no files; _options skips flags it lacks
     extras = DEMO_EXTRAS.get(args.example, {})
     args.component, args.insert = extras.get("component", []), extras.get("insert", [])
+    _check_out(args)
     layered, opts = _layered(args, PrintProgress())
     return _build(args, layered, opts)
 
@@ -345,7 +375,12 @@ def parser():
                                     "(which sheets to add or lift, which props to insert or remove, what to "
                                     "cast where, how long to cure). Exit 0 with a plan.")
     _add_model_options(sp)
-    sp.add_argument("--json", metavar="FILE", help="write the plan (stackmold-plan/1) to FILE")
+    sp.add_argument("--json", metavar="FILE",
+                    help="write the plan (stackmold-plan/1) to FILE; FILE's folder must exist. An existing "
+                         "plan file StackMold wrote is replaced (atomically); any other existing file is "
+                         "refused unless --overwrite")
+    sp.add_argument("--overwrite", action="store_true",
+                    help="let --json replace an existing file that is not a StackMold plan")
     sp.add_argument("-v", "--verbose", action="store_true", help="print progress of each stage")
     sp.set_defaults(func=cmd_plan)
 
@@ -386,6 +421,41 @@ def parser():
 _START = [time.perf_counter()]   # the build time reported includes slicing
 
 
+class Interrupted(KeyboardInterrupt):
+    """SIGINT, SIGTERM or SIGHUP: unwinds like Ctrl+C, so every writer
+    removes its temp files and the STEP child is ended (outputs.py)."""
+
+    def __init__(self, signum):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _on_signal(signum, frame):
+    import signal
+    for s in _SIGNALS:   # one unwinding at a time: a second signal must not cut the clean-up short
+        signal.signal(s, signal.SIG_IGN)
+    _RECEIVED.append(int(signum))
+    raise Interrupted(signum)
+
+
+def _install_signals():
+    import signal
+    import threading
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+    old = {}
+    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
+        s = getattr(signal, name, None)
+        if s is not None and signal.getsignal(s) is not signal.SIG_IGN:
+            old[s] = signal.signal(s, _on_signal)
+            _SIGNALS.append(s)
+    return old
+
+
+_SIGNALS = []
+_RECEIVED = []
+
+
 def main(argv=None):
     _START[0] = time.perf_counter()
     p = parser()
@@ -393,14 +463,28 @@ def main(argv=None):
     if not getattr(args, "func", None):
         p.print_help()
         return 2
+    old = _install_signals()
     try:
         return args.func(args)
-    except StackMoldError as exc:
-        print(f"stackmold {args.command}: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("stackmold: interrupted", file=sys.stderr)
-        return 130
+    except BaseException as exc:
+        if _RECEIVED:
+            # The signal may surface as another exception (e.g. when it cut
+            # into an extension module's import); the unwinding cleaned up.
+            print(f"stackmold: stopped by signal {_RECEIVED[0]}; no half-written output is left", file=sys.stderr)
+            return 128 + int(_RECEIVED[0])
+        if isinstance(exc, StackMoldError):
+            print(f"stackmold {args.command}: {exc}", file=sys.stderr)
+            return 2
+        if isinstance(exc, KeyboardInterrupt):
+            print("stackmold: interrupted", file=sys.stderr)
+            return 130
+        raise
+    finally:
+        import signal
+        for s, h in old.items():
+            signal.signal(s, h)
+        _SIGNALS.clear()
+        _RECEIVED.clear()
 
 
 if __name__ == "__main__":

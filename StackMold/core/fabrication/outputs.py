@@ -1,6 +1,8 @@
-"""Every file of a build, written into a temporary folder beside `out_dir`
+"""Every file of a build, written into a staging folder inside `out_dir`
 and moved into place only when complete: a failed build leaves the
-previous outputs as they were.
+previous outputs as they were. `out_dir` is a folder StackMold owns
+(core/outdir.py): its manifest lists what it wrote, and nothing else in it
+is replaced.
 
     out_dir/
       laser/sheet_01.svg, sheet_01.dxf, ...   one per bed-sized stock sheet
@@ -16,16 +18,13 @@ the parent writes the rest (see _start_step).
 """
 
 import os
-import shutil
 import signal
 import sys
-import tempfile
 import threading
 from dataclasses import dataclass, field
 
-from ..errors import StackMoldError
 from ..progress import NULL, Cancelled
-from .. import occ
+from .. import occ, outdir
 from .. import planfile
 from . import nesting, svg, dxf, manual, report as rep
 
@@ -50,53 +49,45 @@ def _step(progress, done, message):
         raise Cancelled(message)
 
 
-def write_outputs(mold, plan, options, out_dir, progress=NULL, all_stl=False, step=True):
-    """Write every file of the build into `out_dir` (replaced as a whole)."""
+def write_outputs(mold, plan, options, out_dir, progress=NULL, all_stl=False, step=True, inputs=()):
+    """Write every file of the build into `out_dir`, a new folder or one an
+    earlier build wrote (core/outdir.py): only the files of the earlier
+    build are replaced or removed, anything else there stays. `inputs`:
+    files the build read, which must not lie in `out_dir`."""
     progress = progress or NULL
-    out_dir = os.path.abspath(str(out_dir))
-    parent = os.path.dirname(out_dir)
-    try:
-        os.makedirs(parent, exist_ok=True)
-    except OSError as exc:
-        raise StackMoldError(f"cannot create the output folder {parent}: {exc.strerror}",
-                             "choose a folder you can write to") from None
-    if os.path.exists(out_dir) and not os.path.isdir(out_dir):
-        raise StackMoldError(f"{out_dir} exists and is not a folder", "give a folder path for the outputs")
-    tmp = tempfile.mkdtemp(prefix="." + os.path.basename(out_dir) + ".", suffix=".tmp", dir=parent)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o777 & ~umask)    # mkdtemp makes it private; the outputs are not
-    try:
-        files, report = _write_all(mold, plan, options, tmp, progress, all_stl, step)
-        _swap(tmp, out_dir)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return BuildResult(out_dir, files, report)
+    with outdir.OwnedFolder(out_dir, inputs) as out:
+        files, report = _write_all(mold, plan, options, out.staging, progress, all_stl, step)
+        out.commit(files)
+    return BuildResult(out.path, files, report)
 
 
-def _swap(tmp, out_dir):
-    old = None
-    if os.path.exists(out_dir):
-        old = out_dir + ".old"
-        if os.path.exists(old):
-            shutil.rmtree(old)
-        os.replace(out_dir, old)
+def _hold(what):
+    """Test hook: STACKMOLD_TEST_SLOW_OUTPUT=SECONDS makes the writing last
+    that long, so that tests can signal or race a build while it writes."""
+    s = os.environ.get("STACKMOLD_TEST_SLOW_OUTPUT")
+    if s:
+        import time
+        time.sleep(float(s))
+
+
+def _child_setup():
+    # The STEP child dies with its parent, and leaves signals to the parent.
+    for sig in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+        if sig is not None:
+            signal.signal(sig, signal.SIG_DFL)
     try:
-        os.replace(tmp, out_dir)
-    except BaseException:
-        if old:
-            os.replace(old, out_dir)
-        raise
-    if old:
-        shutil.rmtree(old, ignore_errors=True)
+        import ctypes
+        ctypes.CDLL(None, use_errno=True).prctl(1, signal.SIGKILL)    # PR_SET_PDEATHSIG
+    except Exception:
+        pass
 
 
 def _start_step(items, path):
     """Write the STEP assembly, in a forked child when that is safe (a
     process with no other threads, outside FreeCAD) so that the parent
     writes the laser files and the manual meanwhile: OCCT's STEP transfer
-    is the longest single stage of a build. -> wait(cancel=False)."""
+    is the longest single stage of a build. -> wait(cancel=False); a
+    cancelled or interrupted wait kills the child and reaps it."""
     if not hasattr(os, "fork") or threading.active_count() > 1 or "FreeCAD" in sys.modules:
         X.write_step(items, path)
         return lambda cancel=False: None
@@ -105,7 +96,9 @@ def _start_step(items, path):
     if pid == 0:          # the child: write, answer on the pipe, never return
         code = 0
         try:
+            _child_setup()
             os.close(r)
+            _hold("step")
             X.write_step(items, path)
             answer = b"ok"
         except BaseException as exc:
@@ -117,26 +110,46 @@ def _start_step(items, path):
             pass
         os._exit(code)
     os.close(w)
-    done = []
+    state = {"reaped": False, "answer": None}
 
-    def wait(cancel=False):
-        if done:
+    def _kill_and_reap():
+        if state["reaped"]:
             return
-        done.append(True)
-        if cancel:
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except OSError:
-                pass
-        # the pipe, not the exit status, tells how it went: with SIGCHLD
-        # ignored the child is reaped before waitpid can see it
-        with os.fdopen(r, "rb") as f:
-            answer = f.read()
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
         try:
             os.waitpid(pid, 0)
         except ChildProcessError:
             pass
-        if cancel or answer == b"ok":
+        state["reaped"] = True
+        try:
+            os.close(r)
+        except OSError:
+            pass
+
+    def wait(cancel=False):
+        if state["reaped"]:
+            return
+        if cancel:
+            _kill_and_reap()
+            return
+        try:
+            # the pipe, not the exit status, tells how it went: with SIGCHLD
+            # ignored the child is reaped before waitpid can see it
+            with os.fdopen(os.dup(r), "rb") as f:
+                answer = f.read()
+            try:
+                os.waitpid(pid, 0)
+            except ChildProcessError:
+                pass
+            state["reaped"] = True
+            os.close(r)
+        except BaseException:
+            _kill_and_reap()      # a signal while waiting: the child goes too
+            raise
+        if answer == b"ok":
             return
         if answer.startswith(b"!"):
             raise RuntimeError(answer[1:].decode("utf-8", "replace"))
@@ -189,6 +202,7 @@ def _write_rest(mold, plan, options, root, progress, all_stl, step, wait):
     files += ["manual/index.html", "report.json"]
     report = rep.build_report(mold, plan, options, stocks, files)
     progress.stage("manual", total=1)
+    _hold("manual")
     html = manual.manual_html(mold, plan, options, stocks, report,
                               manual.catalog_svg(mold), placements)
     _write(os.path.join(root, "manual", "index.html"), html)
