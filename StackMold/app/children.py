@@ -357,15 +357,13 @@ def parts_of(planner):
 def _restore_view(obj, fixture=False):
     """A file saved without the GUI has no view provider proxies: give them
     when it is opened in the GUI, so parts get their icons and colours."""
-    vo = getattr(obj, "ViewObject", None) if FreeCAD.GuiUp else None
-    if vo is not None and getattr(vo, "Proxy", None) is None:
-        _attach_view(obj, fixture)
+    _attach_view(obj, fixture)
 
 
 def _attach_view(obj, fixture=False):
-    if FreeCAD.GuiUp and getattr(obj, "ViewObject", None) is not None:
-        from ..gui import viewproviders
-        (viewproviders.ViewProviderFixture if fixture else viewproviders.ViewProviderMoldPart)(obj.ViewObject)
+    # The GUI attaches its view providers (app/views.py); never imported here.
+    from . import views
+    views.attach(obj, "fixture" if fixture else "part")
 
 
 def sync(planner, result):

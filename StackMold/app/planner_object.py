@@ -520,11 +520,9 @@ class Planner:
     def onDocumentRestored(self, obj):
         _ensure_properties(obj)
         self._runtime()
-        vo = getattr(obj, "ViewObject", None) if FreeCAD.GuiUp else None
-        if vo is not None and getattr(vo, "Proxy", None) is None:
-            # Saved without the GUI: give it its view provider now.
-            from ..gui.viewproviders import ViewProviderPlanner
-            ViewProviderPlanner(vo)
+        # Saved without the GUI: the GUI gives it its view provider now.
+        from . import views
+        views.attach(obj, "planner")
 
     def onChanged(self, obj, prop):
         # Never recompute here: FreeCAD touches the object and recomputes it.
@@ -614,9 +612,8 @@ def publish(obj, result):
 def make_planner(doc, name="Mold"):
     obj = doc.addObject("App::FeaturePython", name)
     Planner(obj)
-    if FreeCAD.GuiUp:
-        from ..gui.viewproviders import ViewProviderPlanner
-        ViewProviderPlanner(obj.ViewObject)
+    from . import views
+    views.attach(obj, "planner")
     return obj
 
 

@@ -448,4 +448,6 @@ def register():
         Gui.addCommand(c.name, c())
     from . import preferences
     preferences.register()
+    from . import viewproviders
+    viewproviders.attach_all()     # molds opened before the workbench loaded
     _registered = True

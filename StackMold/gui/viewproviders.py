@@ -123,3 +123,39 @@ class ViewProviderFixture(_EditsInTaskPanel, ViewProviderMoldPart):
         return StackMold.icon("Fixture")
 
     PANEL = "FixtureTaskPanel"
+
+
+# ---------------------------------------------------------------- attaching
+
+_CLASSES = {"planner": ViewProviderPlanner, "part": ViewProviderMoldPart, "fixture": ViewProviderFixture}
+
+
+def attach(obj, role):
+    """The App layer's hook (app/views.py): give obj its view provider."""
+    vo = getattr(obj, "ViewObject", None)
+    if vo is not None and getattr(vo, "Proxy", None) is None:
+        _CLASSES[role](vo)
+
+
+def attach_all():
+    """View providers for the StackMold objects of the open documents that
+    have none (files saved without the GUI, opened before the workbench
+    loaded)."""
+    import FreeCAD
+    from ..app import planner_object as po
+    for doc in FreeCAD.listDocuments().values():
+        for o in doc.Objects:
+            if po.is_planner(o):
+                attach(o, "planner")
+            elif children.is_fixture(o):
+                attach(o, "fixture")
+            elif children.is_mold_child(o):
+                attach(o, "part")
+
+
+def _register():
+    from ..app import views
+    views.register(attach)
+
+
+_register()
