@@ -9,7 +9,7 @@
 import FreeCAD
 
 from ..core import pipeline
-from ..core.errors import InputError, ParameterError
+from ..core.errors import InputError, ParameterError, StackMoldError
 from . import planner_object as po
 from . import children
 
@@ -125,50 +125,144 @@ def add_component(planner, kind, point, normal, **dims):
     return children.make_fixture(planner, kind, tuple(point), tuple(normal), component_id=cid, **dims)
 
 
+def new_mold(doc, parts, **params):
+    """make_mold and its first recompute as one undo step. If the mold cannot
+    be planned (an open shell, an unknown material...) nothing is left: no
+    mold, no groups, no undo step; the error names the cause and the fix."""
+    own = not doc.HasPendingTransaction
+    before = {o.Name for o in doc.Objects}
+    if own:
+        doc.openTransaction("New mold")
+    try:
+        planner = make_mold(doc, parts, **params)
+        doc.recompute()
+        ok, why = po.is_up_to_date(planner)
+        if not ok:
+            status = planner.Status
+            raise StackMoldError("no mold made: " + (status.split(": ", 1)[1] if ": " in status else status))
+    except BaseException:
+        if own:
+            doc.abortTransaction()
+        for name in [o.Name for o in reversed(doc.Objects) if o.Name not in before]:
+            if doc.getObject(name) is not None:      # without undo, abort removes nothing
+                doc.removeObject(name)
+        raise
+    if own:
+        doc.commitTransaction()
+    return planner
+
+
+def edit(planner, **params):
+    """Set mold parameters and recompute as one undo step ("Edit mold"):
+    undo brings back the parameters and the parts together."""
+    doc = planner.Document
+    own = not doc.HasPendingTransaction
+    if own:
+        doc.openTransaction("Edit mold")
+    try:
+        for name, value in params.items():
+            if name not in po.PROPERTY_NAMES + ("MaxSheets", "ShowPreview"):
+                raise TypeError(f"unknown mold parameter {name!r}; the parameters are: " + ", ".join(po.PROPERTY_NAMES))
+            set_parameter(planner, name, value)
+        doc.recompute()
+    finally:
+        if own:
+            doc.commitTransaction()
+    return planner
+
+
 def ensure_result(planner):
-    """The planner's in-memory result, planning again if there is none (after
-    opening a file) or the planner is touched."""
+    """The planner's in-memory result for the parts in the document. Refused
+    when the mold is not up to date (its last recompute failed, or its
+    inputs changed since); after opening a file or an undo the result is
+    planned again in memory, without touching the document."""
+    ok, why = po.is_up_to_date(planner)
+    if not ok:
+        raise StackMoldError(f"the mold '{planner.Label}' is not up to date: {why}",
+                             "fix what its Status says and recompute it, then export")
     res = planner.Proxy.result(planner)
-    if res is None or "Touched" in planner.State:
-        planner.touch()
-        planner.Document.recompute()
-        res = planner.Proxy.result(planner)
-    if res is None:
-        raise InputError(f"the mold '{planner.Label}' has no plan: {planner.Status}",
-                         "fix what the status says, then recompute")
+    if res is None or getattr(res, "key", planner.InputsDigest) != planner.InputsDigest:
+        inputs = po.gather_inputs(planner)
+        key = po.inputs_key(planner, inputs)
+        if planner.InputsDigest and key != planner.InputsDigest:
+            raise StackMoldError(f"the parts of the mold '{planner.Label}' were built from other inputs",
+                                 "recompute the mold, then export")
+        res = po.compute(inputs, planner.Proxy._cache, preview=False)
+        res.key = key
+    check_parts(planner, res)
     return res
+
+
+def check_parts(planner, res):
+    """Every part of the plan has its child in the document and no other
+    part is there: an export never leaves one out."""
+    have = {}
+    for o in children.parts_of(planner):
+        have.setdefault(o.PartId, o)
+    want = {e.part.id for e in res.parts.values() if e.part.kind != "fixture"}
+    missing = sorted(want - set(have))
+    extra = sorted(set(have) - want)
+    empty = sorted(pid for pid, o in have.items() if o.Shape.isNull())
+    if missing or extra or empty:
+        what = "; ".join(x for x in (
+            f"missing from the document: {', '.join(missing[:8])}" if missing else "",
+            f"not in the plan: {', '.join(extra[:8])}" if extra else "",
+            f"without a shape: {', '.join(empty[:8])}" if empty else "") if x)
+        raise StackMoldError(f"the parts of the mold '{planner.Label}' do not match its plan ({what})",
+                             "recompute the mold (it rebuilds deleted parts), then export")
 
 
 def export(planner, folder, progress=None):
     """Write the same files as `stackmold build` (laser SVG/DXF, STL, STEP,
-    manual, report) into `folder`; returns the core's build result."""
+    manual, report) into `folder`, a new folder or one StackMold wrote
+    before (core/outdir.py); returns the core's build result. Refused when
+    the mold is not up to date or its parts do not match its plan."""
     res = ensure_result(planner)
-    out = pipeline.write_outputs(res.mold, res.plan, res.options, folder, progress or po.FreeCADProgress())
-    planner.ExportFolder = str(folder)
+    inputs = [planner.Document.FileName] if planner.Document.FileName else []
+    from ..core.fabrication import outputs
+    out = outputs.write_outputs(res.mold, res.plan, res.options.checked(), folder,
+                                progress or po.FreeCADProgress(), inputs=inputs)
+    planner.ExportFolder = out.out_dir
     return out
 
 
-def export_step(planner, path):
-    """One STEP file of the mold's parts as they are in the document."""
+def export_step(planner, path, overwrite=False):
+    """One STEP file of the mold's parts as they are in the document. An
+    existing file is replaced only with overwrite=True."""
+    import os
     import Import
+    from ..core import outdir
+    ensure_result(planner)
+    path = outdir.check_file(path, overwrite=overwrite, what="STEP file", is_ours=lambda p: False)
     objs = _mold_objects(planner)
-    Import.export(objs, str(path))
+    # Import.export picks the format by the extension: keep it on the temp name.
+    tmp = os.path.join(os.path.dirname(path), "." + os.path.basename(path) + ".tmp.step")
+    try:
+        Import.export(objs, tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
     return path
 
 
 def export_stl(planner, folder):
-    """One STL per mold part (named by its id) into `folder`."""
+    """One STL per mold part (named by its label) into `folder`, a new
+    folder or one StackMold wrote before (core/outdir.py)."""
     import os
     import Mesh
     import MeshPart
-    os.makedirs(folder, exist_ok=True)
-    written = []
-    for o in _mold_objects(planner):
-        mesh = MeshPart.meshFromShape(Shape=o.Shape, LinearDeflection=0.05, AngularDeflection=0.35)
-        path = os.path.join(str(folder), f"{o.Label}.stl")
-        Mesh.Mesh(mesh).write(path)
-        written.append(path)
-    return written
+    from ..core import outdir
+    ensure_result(planner)
+    with outdir.OwnedFolder(folder) as out:
+        names = []
+        for o in _mold_objects(planner):
+            mesh = MeshPart.meshFromShape(Shape=o.Shape, LinearDeflection=0.05, AngularDeflection=0.35)
+            name = f"{o.Label}.stl"
+            Mesh.Mesh(mesh).write(os.path.join(out.staging, name))
+            names.append(name)
+        out.commit(names)
+    return [os.path.join(out.path, n) for n in names]
 
 
 def _mold_objects(planner):

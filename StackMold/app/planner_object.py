@@ -118,6 +118,8 @@ OUTPUT_PROPERTIES = (
     ("Warnings", "App::PropertyStringList", "Warnings from slicing (thin slivers, split layers...)"),
     ("MoldPlacement", "App::PropertyPlacement", "Where the mold frame (cast direction up) sits in the document"),
     ("ExportFolder", "App::PropertyString", "Folder of the last export"),
+    ("Outdated", "App::PropertyBool",
+     "The parts shown are the last good mold, not the current inputs: the last recompute failed (see Status)"),
     ("MaxDeviation", "App::PropertyLength",
      "Largest distance between the original surface and the stair-stepped cast"),
     ("MeanDeviation", "App::PropertyLength", "Mean distance between the original surface and the cast"),
@@ -125,6 +127,9 @@ OUTPUT_PROPERTIES = (
 )
 
 OPTION_FOR = {p[0]: p[3] for p in OPTION_PROPERTIES}
+# Sheets a document may hold before a recompute is refused: each layer makes
+# a sheet and its props as document objects, far slower than files.
+MAX_SHEETS = 300
 PROPERTY_NAMES = tuple(p[0] for p in OPTION_PROPERTIES) + tuple(p[0] for p in INPUT_PROPERTIES)
 
 
@@ -161,6 +166,13 @@ def _ensure_properties(obj):
     if _add(obj, "ShowPreview", "App::PropertyBool", "Preview",
             "Show the cast object as it comes out of this mold, beside the source parts"):
         obj.ShowPreview = True
+    if _add(obj, "MaxSheets", "App::PropertyInteger", "Mold",
+            "Most sheets a recompute may build in the document; above it the recompute is refused "
+            "before slicing (raise it to allow more)"):
+        obj.MaxSheets = MAX_SHEETS
+    if _add(obj, "InputsDigest", "App::PropertyString", "Result",
+            "Fingerprint of the inputs the parts were built from", _OUT):
+        obj.setEditorMode("InputsDigest", 2)
     if _add(obj, "PartNames", "App::PropertyStringList", "Input",
             "Names of the parts the Materials list was written for", _OUT):
         obj.setEditorMode("PartNames", 2)
@@ -505,6 +517,7 @@ class Planner:
     def _runtime(self):
         self._cache = _Cache()
         self._result = None
+        self._results = {}      # inputs key -> Result of the last few recomputes (undo, redo)
 
     # JSON-safe state: the result is recomputed, the shapes are in the file.
     def __getstate__(self):
@@ -538,17 +551,26 @@ class Planner:
             self._runtime()
         try:
             inputs = gather_inputs(obj)
+            key = inputs_key(obj, inputs)
             t_inputs = time.perf_counter() - t0
+            check_size(obj, inputs)
             result = compute(inputs, self._cache, preview=bool(getattr(obj, "ShowPreview", True)))
         except StackMoldError as exc:
-            # Keep the last good result and children; say what to do.
+            # Keep the last good children, visibly out of date, and fail the
+            # recompute: FreeCAD marks the planner Invalid and shows the error.
             obj.Status = f"Planning failed: {exc}"
+            obj.Outdated = True
             FreeCAD.Console.PrintError(f"StackMold ({obj.Label}): {exc}\n")
-            return
+            raise
         except Exception as exc:
             obj.Status = f"Internal error: {type(exc).__name__}: {exc}"
+            obj.Outdated = True
             raise
         self._result = result
+        result.key = key
+        self._results[key] = result
+        while len(self._results) > 4:
+            self._results.pop(next(iter(self._results)))
         result.timings["inputs"] = t_inputs
         t = time.perf_counter()
         publish(obj, result)
@@ -607,6 +629,8 @@ def publish(obj, result):
     for note in result.notes:
         status += f"; {note}"
     obj.Status = status
+    obj.Outdated = False
+    obj.InputsDigest = getattr(result, "key", "") or ""
 
 
 def make_planner(doc, name="Mold"):
@@ -615,6 +639,62 @@ def make_planner(doc, name="Mold"):
     from . import views
     views.attach(obj, "planner")
     return obj
+
+
+def inputs_key(obj, inputs):
+    """Fingerprint of everything a recompute builds from."""
+    return _key([convert.spec_digest(s) for s in inputs.specs], [vars(b) for b in inputs.brushes],
+                [vars(c) for c in inputs.components], repr(inputs.options), inputs.high_fidelity,
+                bool(getattr(obj, "ShowPreview", True)))
+
+
+def estimate_sheets(obj, inputs=None):
+    """Sheets the mold will have, from the source parts' bounding boxes
+    along the cast direction (before any slicing)."""
+    opts = inputs.options if inputs is not None else options_of(obj)
+    d = FreeCAD.Vector(*opts.direction)
+    if d.Length == 0 or opts.sheet_thickness <= 0:
+        return 0
+    d = d.normalize()
+    lo, hi = float("inf"), float("-inf")
+    for o in obj.Parts:
+        try:
+            bb = o.Mesh.BoundBox if convert.is_mesh(o) else o.Shape.BoundBox
+        except Exception:
+            continue
+        if not bb.isValid():
+            continue
+        for x in (bb.XMin, bb.XMax):
+            for y in (bb.YMin, bb.YMax):
+                for z in (bb.ZMin, bb.ZMax):
+                    v = FreeCAD.Vector(x, y, z).dot(d)
+                    lo, hi = min(lo, v), max(hi, v)
+    if hi < lo:
+        return 0
+    scale = opts.scale if any(convert.is_mesh(o) for o in obj.Parts) else 1.0
+    import math
+    return int(math.ceil(((hi - lo) * scale + opts.layer_offset) / opts.sheet_thickness - 1e-9))
+
+
+def check_size(obj, inputs):
+    """Refuse, before slicing, a mold with more sheets than MaxSheets."""
+    n = estimate_sheets(obj, inputs)
+    limit = int(getattr(obj, "MaxSheets", MAX_SHEETS) or MAX_SHEETS)
+    if n > limit:
+        raise ParameterError(f"about {n} sheets of {inputs.options.sheet_thickness:g} mm, more than MaxSheets = {limit} "
+                             "(each sheet and its props become document objects)",
+                             f"check SheetThickness, or raise the mold's MaxSheets property to {n} or more")
+    return n
+
+
+def is_up_to_date(obj):
+    """(True, '') when the parts in the document are the mold of the current
+    inputs, else (False, why)."""
+    if "Invalid" in obj.State or getattr(obj, "Outdated", False):
+        return False, f"its last recompute failed ({obj.Status})"
+    if "Touched" in obj.State:
+        return False, "its inputs changed since the last recompute"
+    return True, ""
 
 
 # ---------------------------------------------------------------- finishing
@@ -627,6 +707,62 @@ class _RecomputeObserver:
     So no child is left stale or touched."""
 
     busy = False
+    opened = None      # name of the document whose recompute this observer made an undo step for
+
+    def slotBeforeRecomputeDocument(self, doc):
+        # A recompute outside any transaction (the property editor commits
+        # its edit first) still adds and removes children: make that one
+        # named undo step rather than a hidden "Delete" one.
+        if self.busy or not doc.UndoMode or doc.HasPendingTransaction or doc.Transacting:
+            return
+        if any(is_planner(o) and "Touched" in o.State for o in doc.Objects):
+            doc.openTransaction("Recompute mold")
+            self.opened = doc.Name
+
+    def slotDeletedObject(self, obj):
+        # A part of the mold deleted by hand comes back at the next recompute.
+        if self.busy:
+            return
+        try:
+            from .children import is_mold_child
+            doc = obj.Document
+            if doc is None or doc.Transacting or doc.Recomputing or not is_mold_child(obj) or obj.Stale:
+                return
+            planner = obj.Planner
+            if planner is not None and is_planner(planner) and "Touched" not in planner.State:
+                planner.touch()
+        except Exception:
+            pass
+
+    def slotUndoDocument(self, doc):
+        self._after_undo(doc)
+
+    def slotRedoDocument(self, doc):
+        self._after_undo(doc)
+
+    def _after_undo(self, doc):
+        """Undo and redo restore the children and outputs saved with the
+        inputs in one step: when the inputs are those the outputs were
+        built from, the mold is up to date (nothing to recompute) and its
+        in-memory result is the one of those inputs, if still known."""
+        from .children import is_mold_child, is_group
+        for planner in [o for o in doc.Objects if is_planner(o)]:
+            proxy = planner.Proxy
+            try:
+                key = inputs_key(planner, gather_inputs(planner))
+            except Exception:
+                key = None
+            if key is None or key != planner.InputsDigest or planner.Outdated:
+                proxy._result = None
+                if "Touched" not in planner.State:
+                    planner.touch()
+                continue
+            proxy._result = getattr(proxy, "_results", {}).get(key)
+            planner.purgeTouched()
+            for o in doc.Objects:
+                if (is_mold_child(o) and o.Planner == planner) or \
+                        (is_group(o) and o.StackMoldPlanner == planner.Name):
+                    o.purgeTouched()
 
     def slotRecomputedDocument(self, doc):
         if self.busy:
@@ -649,6 +785,10 @@ class _RecomputeObserver:
                     o.purgeTouched()
         finally:
             self.busy = False
+            if self.opened == doc.Name:
+                self.opened = None
+                if doc.HasPendingTransaction:
+                    doc.commitTransaction()
 
 
 _observer = None
