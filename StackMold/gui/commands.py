@@ -1,7 +1,9 @@
 """Toolbar and menu commands. Each command is one undo transaction and is
 greyed out while the selection it needs is missing. The work itself is in
 plain functions (new_mold, plan, export_laser...) that scripts and tests
-call directly; the commands add the dialogs around them."""
+call directly; the commands add the dialogs around them and run the work
+through Gui.doCommand, so the Python console shows the line a macro
+would replay."""
 
 import os
 
@@ -54,6 +56,57 @@ def _transaction(doc, name, fn, *args):
 
 def _doc():
     return FreeCAD.ActiveDocument
+
+
+# What the last work function run through _do returned or raised: a line
+# run by Gui.doCommand gives back neither.
+_last = {}
+
+
+def _recorded(fn):
+    import functools
+
+    @functools.wraps(fn)
+    def run(*args, **kw):
+        _last.clear()
+        try:
+            _last["result"] = fn(*args, **kw)
+        except BaseException as exc:
+            _last["error"] = exc
+            raise
+        return _last["result"]
+    return run
+
+
+def _ref(obj):
+    """The Python a macro uses for a document object."""
+    return f"App.getDocument({obj.Document.Name!r}).getObject({obj.Name!r})"
+
+
+def _do(doc, name, line, keep_on_error=False):
+    """Run `line` (a call of a function of this module) through Gui.doCommand
+    as one undo step named `name`. A failure is rolled back (unless
+    keep_on_error: a failed plan keeps its status) and reported; -> the
+    function's result, or None after a failure."""
+    Gui.addModule("StackMold.gui.commands")
+    _last.clear()
+    doc.openTransaction(name)
+    err = None
+    try:
+        Gui.doCommand(line)
+    except Exception as exc:
+        err = exc
+    err = _last.get("error", err)
+    if err is not None and not keep_on_error:
+        doc.abortTransaction()
+    else:
+        doc.commitTransaction()
+    if err is not None:
+        _report(name, err)
+        if not isinstance(err, StackMoldError):
+            FreeCAD.Console.PrintError(f"StackMold: {name}: {type(err).__name__}: {err}\n")
+        return None
+    return _last.get("result")
 
 
 def selected_planner():
@@ -122,21 +175,88 @@ def _choose_material(title, current=None):
 
 # ---------------------------------------------------------------- work
 
+@_recorded
 def new_mold(doc, sources, **params):
-    planner = make.make_mold(doc, [(o, material_of(o, i)) for i, o in enumerate(sources)], **params)
+    """A planned mold over `sources`, or StackMoldError and nothing left
+    behind (make.new_mold rolls a failed mold back)."""
+    planner = make.new_mold(doc, [(o, material_of(o, i)) for i, o in enumerate(sources)], **params)
     for o in sources:
         if o.ViewObject is not None:
             o.ViewObject.Transparency = max(o.ViewObject.Transparency, 40)
-    doc.recompute()
     return planner
 
 
-def plan(planner):
+@_recorded
+def plan(planner, max_sheets=None):
+    """Recompute the mold; max_sheets raises its MaxSheets first (in the same undo step)."""
+    if max_sheets is not None and max_sheets > planner.MaxSheets:
+        planner.MaxSheets = int(max_sheets)
     planner.touch()
     planner.Document.recompute()
     return planner
 
 
+def confirm_size(planner):
+    """Ask before a mold far larger than MaxSheets is built -> (go on, MaxSheets to use)."""
+    try:
+        n = po.estimate_sheets(planner)
+    except StackMoldError:
+        return True, None
+    if n <= planner.MaxSheets:
+        return True, None
+    if os.environ.get("STACKMOLD_NO_DIALOGS") == "1":
+        return True, None       # the recompute refuses it, naming MaxSheets
+    QtGui = _qt()
+    answer = QtGui.QMessageBox.question(
+        Gui.getMainWindow(), "StackMold: a very large mold",
+        f"With SheetThickness {planner.SheetThickness.Value:g} mm this mold has about {n} sheets, more than "
+        f"its MaxSheets ({planner.MaxSheets}). Every sheet and its props become document objects, and "
+        "planning and building them may take minutes.\n\nBuild it anyway (MaxSheets becomes "
+        f"{n})?", QtGui.QMessageBox.Yes | QtGui.QMessageBox.No, QtGui.QMessageBox.No)
+    return answer == QtGui.QMessageBox.Yes, n
+
+
+@_recorded
+def assign_material(planner, sources, material):
+    for o in sources:
+        make.assign_material(planner, o, material)
+    planner.Document.recompute()
+
+
+@_recorded
+def brush_faces(planner, faces, material, depth):
+    """faces: [(object, ['Face3', ...])]."""
+    for obj, names in faces:
+        make.brush(planner, obj, names, material, depth)
+    planner.Document.recompute()
+
+
+@_recorded
+def add_component(planner, kind, point, normal):
+    fx = make.add_component(planner, kind, tuple(point), tuple(normal))
+    planner.Document.recompute()
+    return fx
+
+
+@_recorded
+def toggle_high_fidelity(planner, faces):
+    """Mark the unmarked faces of `faces` ([(object, ['Face3', ...])]) and unmark the marked ones."""
+    marked = {(o.Name, s) for o, s in po.flat_subs(planner.HighFidelityFaces)}
+    for obj, names in faces:
+        on = [f for f in names if (obj.Name, f) not in marked]
+        off = [f for f in names if (obj.Name, f) in marked]
+        if on:
+            make.mark_high_fidelity(planner, obj, on, True)
+        if off:
+            make.mark_high_fidelity(planner, obj, off, False)
+    planner.Document.recompute()
+
+
+def _faces_arg(faces):
+    return "[" + ", ".join(f"({_ref(o)}, {list(names)!r})" for o, names in faces) + "]"
+
+
+@_recorded
 def toggle_preview(planner):
     """Switch the cast preview on or off (ShowPreview) and recompute: off
     removes the preview solids, on builds them from the current result."""
@@ -149,8 +269,44 @@ def failed(planner):
     return planner.Status.startswith(("Planning failed", "Internal error"))
 
 
+@_recorded
 def export_laser(planner, folder):
+    """make.export: refuses a stale or failed mold and a folder StackMold
+    did not write (core/outdir.py); -> the build result (files written)."""
     return make.export(planner, folder)
+
+
+def proposed_export_folder(planner):
+    """Where an export goes by default: the last export folder if StackMold
+    wrote it, else a new `<document>-mold` folder next to the saved
+    document (in the home folder for an unsaved one)."""
+    from ..core import outdir
+    last = planner.ExportFolder
+    if last and os.path.isdir(last) and outdir.read_manifest(last) is not None:
+        return last
+    fname = planner.Document.FileName
+    if fname:
+        base = os.path.join(os.path.dirname(fname), os.path.splitext(os.path.basename(fname))[0] + "-mold")
+    else:
+        base = os.path.join(os.path.expanduser("~"), (planner.Document.Label or "mold") + "-mold")
+    path, n = base, 2
+    while os.path.exists(path) and outdir.read_manifest(path) is None:
+        path = f"{base}-{n}"
+        n += 1
+    return path
+
+
+def export_folder_question(folder):
+    """None when `folder` may be written without asking; else the question
+    to ask (an earlier StackMold export there), or OutputError when the core
+    refuses it (not StackMold's, read-only...)."""
+    from ..core import outdir
+    path = outdir.check_folder(folder)
+    m = outdir.read_manifest(path) if os.path.isdir(path) else None
+    if m is None:
+        return None
+    return (f"{path} holds an earlier StackMold export ({len(m.get('files', []))} files). Replace it?\n\n"
+            "Only the files StackMold wrote there are replaced; anything you added stays.")
 
 
 def open_manual(planner):
@@ -186,9 +342,8 @@ class NewMold(_Command):
 
     def Activated(self):
         doc = _doc()
-        planner = _transaction(doc, "New mold", new_mold, doc, selected_sources())
-        if planner is not None and failed(planner):
-            _report("New mold", planner.Status)
+        refs = ", ".join(_ref(o) for o in selected_sources())
+        planner = _do(doc, "New mold", f"StackMold.gui.commands.new_mold(App.getDocument({doc.Name!r}), [{refs}])")
         if planner is not None and os.environ.get("STACKMOLD_NO_DIALOGS") != "1":
             Gui.ActiveDocument.setEdit(planner.Name)
 
@@ -207,11 +362,9 @@ class AssignMaterial(_Command):
         current = planner.Materials[names.index(sources[0].Name)] if sources[0].Name in names else None
         mat = _choose_material("Assign material", current)
         if mat:
-            def work():
-                for o in sources:
-                    make.assign_material(planner, o, mat)
-                planner.Document.recompute()
-            _transaction(planner.Document, "Assign material", work)
+            refs = "[" + ", ".join(_ref(o) for o in sources) + "]"
+            _do(planner.Document, "Assign material",
+                f"StackMold.gui.commands.assign_material({_ref(planner)}, {refs}, {mat!r})")
 
 
 class BrushMaterial(_Command):
@@ -231,11 +384,8 @@ class BrushMaterial(_Command):
         if not ok:
             return
 
-        def work():
-            for obj, faces in selected_faces():
-                make.brush(planner, obj, faces, mat, depth)
-            planner.Document.recompute()
-        _transaction(planner.Document, "Brush material", work)
+        _do(planner.Document, "Brush material", f"StackMold.gui.commands.brush_faces({_ref(planner)}, "
+            f"{_faces_arg(selected_faces())}, {mat!r}, {float(depth)!r})")
 
 
 def picked_point_and_normal():
@@ -269,11 +419,9 @@ class AddComponent(_Command):
         if not ok:
             return
 
-        def work():
-            fx = make.add_component(planner, kind, point, normal)
-            planner.Document.recompute()
-            return fx
-        fx = _transaction(planner.Document, "Add component", work)
+        fx = _do(planner.Document, "Add component",
+                 f"StackMold.gui.commands.add_component({_ref(planner)}, {kind!r}, "
+                 f"{tuple(float(x) for x in point)!r}, {tuple(float(x) for x in normal)!r})")
         if fx is not None and os.environ.get("STACKMOLD_NO_DIALOGS") != "1":
             Gui.ActiveDocument.setEdit(fx.Name)
 
@@ -287,18 +435,8 @@ class HighFidelity(_Command):
 
     def Activated(self):
         planner = selected_planner()
-        marked = {(o.Name, s) for o, s in po.flat_subs(planner.HighFidelityFaces)}
-
-        def work():
-            for obj, faces in selected_faces():
-                on = [f for f in faces if (obj.Name, f) not in marked]
-                off = [f for f in faces if (obj.Name, f) in marked]
-                if on:
-                    make.mark_high_fidelity(planner, obj, on, True)
-                if off:
-                    make.mark_high_fidelity(planner, obj, off, False)
-            planner.Document.recompute()
-        _transaction(planner.Document, "Mark high-fidelity faces", work)
+        _do(planner.Document, "Mark high-fidelity faces",
+            f"StackMold.gui.commands.toggle_high_fidelity({_ref(planner)}, {_faces_arg(selected_faces())})")
 
 
 class Plan(_Command):
@@ -310,8 +448,12 @@ class Plan(_Command):
 
     def Activated(self):
         planner = selected_planner()
+        go, n = confirm_size(planner)
+        if not go:
+            return
+        arg = f", max_sheets={n}" if n else ""
         # The failure is kept in the planner's status (not rolled back), and shown.
-        _transaction(planner.Document, "Plan mold", plan, planner)
+        _do(planner.Document, "Plan mold", f"StackMold.gui.commands.plan({_ref(planner)}{arg})", keep_on_error=True)
         if failed(planner):
             _report("Plan the mold", planner.Status)
 
@@ -342,16 +484,69 @@ class Preview(_Command):
 
     def Activated(self):
         planner = selected_planner()
-        on = _transaction(planner.Document, "Toggle cast preview", toggle_preview, planner)
+        on = _do(planner.Document, "Toggle cast preview", f"StackMold.gui.commands.toggle_preview({_ref(planner)})")
         if on and not failed(planner):
             Gui.getMainWindow().statusBar().showMessage(
                 f"StackMold: largest deviation {planner.MaxDeviation.Value:.2f} mm", 10000)
 
 
 def _choose_folder(title, planner):
+    """Ask for an export folder, proposing a new `<document>-mold` one; asks
+    before replacing an earlier export and offers a free folder when the
+    chosen one is not StackMold's. -> folder or None."""
+    from ..core import outdir
     QtGui = _qt()
-    start = planner.ExportFolder or os.path.dirname(planner.Document.FileName or "") or os.path.expanduser("~")
-    return QtGui.QFileDialog.getExistingDirectory(Gui.getMainWindow(), title, start)
+    mw = Gui.getMainWindow()
+    folder = proposed_export_folder(planner)
+    if os.environ.get("STACKMOLD_NO_DIALOGS") != "1":
+        folder, _f = QtGui.QFileDialog.getSaveFileName(
+            mw, title + " (a new folder, or an earlier StackMold export)", folder, "Folder (*)", "",
+            QtGui.QFileDialog.DontConfirmOverwrite)
+    while folder:
+        try:
+            question = export_folder_question(folder)
+        except outdir.OutputError as exc:
+            alt = outdir.free_alternative(folder) if os.path.isdir(folder) else None
+            if os.environ.get("STACKMOLD_NO_DIALOGS") == "1" or alt is None:
+                _report(title, exc)
+                return None
+            answer = QtGui.QMessageBox.question(mw, f"StackMold: {title}", f"{exc}\n\nExport into {alt} instead?",
+                                                QtGui.QMessageBox.Yes | QtGui.QMessageBox.No, QtGui.QMessageBox.Yes)
+            if answer != QtGui.QMessageBox.Yes:
+                return None
+            folder = alt
+            continue
+        if question and os.environ.get("STACKMOLD_NO_DIALOGS") != "1":
+            answer = QtGui.QMessageBox.question(mw, f"StackMold: {title}", question,
+                                                QtGui.QMessageBox.Yes | QtGui.QMessageBox.No, QtGui.QMessageBox.No)
+            if answer != QtGui.QMessageBox.Yes:
+                return None
+        return folder
+    return None
+
+
+def _written(title, folder, files):
+    """Tell which files an export wrote (report view, status bar, a dialog)."""
+    msg = f"{len(files)} files written to {folder}"
+    FreeCAD.Console.PrintMessage(f"StackMold: {title}: {msg}:\n" + "".join(f"  {f}\n" for f in files))
+    try:
+        mw = Gui.getMainWindow()
+        mw.statusBar().showMessage(f"StackMold: {msg}", 15000)
+        if os.environ.get("STACKMOLD_NO_DIALOGS") != "1":
+            shown = "\n".join(files[:15]) + (f"\n... and {len(files) - 15} more" if len(files) > 15 else "")
+            _qt().QMessageBox.information(mw, f"StackMold: {title}", f"{msg}:\n\n{shown}")
+    except Exception:
+        pass
+
+
+@_recorded
+def export_stl(planner, folder):
+    return make.export_stl(planner, folder)
+
+
+@_recorded
+def export_step(planner, path):
+    return make.export_step(planner, path, overwrite=True)    # the file dialog asked
 
 
 class ExportLaser(_Command):
@@ -366,7 +561,10 @@ class ExportLaser(_Command):
         planner = selected_planner()
         folder = _choose_folder("Export the mold into", planner)
         if folder:
-            _transaction(planner.Document, "Export laser files", export_laser, planner, folder)
+            res = _do(planner.Document, "Export laser files",
+                      f"StackMold.gui.commands.export_laser({_ref(planner)}, {folder!r})")
+            if res is not None:
+                _written("Export laser files", res.out_dir, res.files)
 
 
 class ExportSTL(_Command):
@@ -381,10 +579,9 @@ class ExportSTL(_Command):
         planner = selected_planner()
         folder = _choose_folder("Export STL files into", planner)
         if folder:
-            try:
-                make.export_stl(planner, folder)
-            except Exception as exc:
-                _report("Export STL", exc)
+            paths = _do(planner.Document, "Export STL", f"StackMold.gui.commands.export_stl({_ref(planner)}, {folder!r})")
+            if paths is not None:
+                _written("Export STL", folder, [os.path.basename(p) for p in paths])
 
 
 class ExportSTEP(_Command):
@@ -400,10 +597,9 @@ class ExportSTEP(_Command):
         path, _f = _qt().QFileDialog.getSaveFileName(Gui.getMainWindow(), "Export STEP", "mold.step",
                                                     "STEP (*.step *.stp)")
         if path:
-            try:
-                make.export_step(planner, path)
-            except Exception as exc:
-                _report("Export STEP", exc)
+            out = _do(planner.Document, "Export STEP", f"StackMold.gui.commands.export_step({_ref(planner)}, {path!r})")
+            if out is not None:
+                _written("Export STEP", os.path.dirname(out), [os.path.basename(out)])
 
 
 class OpenManual(_Command):

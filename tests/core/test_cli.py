@@ -144,3 +144,24 @@ def test_demo_writes_every_kind_of_output(tmp_path):
         assert (out / f).is_file(), f
     assert list((out / "print").glob("F_*.stl")) and list((out / "print").glob("I_*.stl"))
     assert run("verify", str(out / "plan.json")).returncode == 0
+
+
+def test_help_says_which_files_out_and_json_replace(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["build", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert ".stackmold-manifest.json" in out and "refused" in out
+    with pytest.raises(SystemExit):
+        cli.main(["plan", "--help"])
+    out = " ".join(capsys.readouterr().out.split())
+    assert "--overwrite" in out and "plan file StackMold wrote is replaced" in out
+
+
+def test_build_into_a_folder_of_other_files_exits_2_and_keeps_them(tmp_path):
+    d = tmp_path / "mine"
+    d.mkdir()
+    (d / "notes.txt").write_text("keep me")
+    r = run("build", "--example", "four-layer-ab", "--no-step", "--out", str(d))
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "did not write" in r.stderr and str(d / "stackmold-mold") in r.stderr
+    assert sorted(p.name for p in d.iterdir()) == ["notes.txt"]

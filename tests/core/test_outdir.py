@@ -354,3 +354,16 @@ def test_a_signal_during_a_rebuild_keeps_the_previous_outputs(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 128 + signal.SIGTERM, err
     assert tree(out) == before and temp_leftovers(tmp_path) == []
+
+
+def test_several_builds_at_once_never_crash(tmp_path):
+    out = tmp_path / "mold"
+    procs = [_cli(out, extra=("--no-step",)) for _ in range(4)]
+    results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
+    for code, err in results:
+        assert "Traceback" not in err, err
+        assert code == 0 or (code == 2 and "another StackMold build is writing into" in err), err
+    assert any(code == 0 for code, _ in results)
+    m = outdir.read_manifest(str(out))
+    assert m is not None and outdir.changed_files(str(out), m) == []
+    assert temp_leftovers(tmp_path) == []
