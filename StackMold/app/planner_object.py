@@ -173,6 +173,9 @@ def _ensure_properties(obj):
     if _add(obj, "InputsDigest", "App::PropertyString", "Result",
             "Fingerprint of the inputs the parts were built from", _OUT):
         obj.setEditorMode("InputsDigest", 2)
+    if _add(obj, "PartIds", "App::PropertyStringList", "Result",
+            "Ids of the parts (fixtures aside) the last good recompute made", _OUT):
+        obj.setEditorMode("PartIds", 2)
     if _add(obj, "PartNames", "App::PropertyStringList", "Input",
             "Names of the parts the Materials list was written for", _OUT):
         obj.setEditorMode("PartNames", 2)
@@ -631,6 +634,9 @@ def publish(obj, result):
     obj.Status = status
     obj.Outdated = False
     obj.InputsDigest = getattr(result, "key", "") or ""
+    ids = sorted(e.part.id for e in result.parts.values() if e.part.kind != "fixture")
+    if list(obj.PartIds) != ids:
+        obj.PartIds = ids
 
 
 def make_planner(doc, name="Mold"):
@@ -745,14 +751,15 @@ class _RecomputeObserver:
         inputs in one step: when the inputs are those the outputs were
         built from, the mold is up to date (nothing to recompute) and its
         in-memory result is the one of those inputs, if still known."""
-        from .children import is_mold_child, is_group
+        from .children import is_mold_child, is_group, parts_of
         for planner in [o for o in doc.Objects if is_planner(o)]:
             proxy = planner.Proxy
             try:
                 key = inputs_key(planner, gather_inputs(planner))
             except Exception:
                 key = None
-            if key is None or key != planner.InputsDigest or planner.Outdated:
+            ids = sorted(o.PartId for o in parts_of(planner))
+            if key is None or key != planner.InputsDigest or planner.Outdated or ids != sorted(planner.PartIds):
                 proxy._result = None
                 if "Touched" not in planner.State:
                     planner.touch()
