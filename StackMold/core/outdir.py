@@ -247,6 +247,7 @@ class OwnedFolder:
         self.path = None
         self.staging = None
         self._created = False
+        self._made_below = None
         self._lock_created = False
         self._lock_fd = None
         self.committed = False
@@ -255,6 +256,7 @@ class OwnedFolder:
         self.path = check_folder(self.requested, self.inputs)
         try:
             if not os.path.isdir(self.path):
+                self._made_below = _nearest_existing(os.path.dirname(self.path))
                 os.makedirs(self.path)
                 self._created = True
             self._lock()
@@ -302,10 +304,14 @@ class OwnedFolder:
                 except OSError:
                     pass
                 if self._created:
-                    try:
-                        os.rmdir(self.path)
-                    except OSError:
-                        pass
+                    # the folder, and the parents made for it, if still empty
+                    p = self.path
+                    while p and p != self._made_below and p != os.path.dirname(p):
+                        try:
+                            os.rmdir(p)
+                        except OSError:
+                            break
+                        p = os.path.dirname(p)
             os.close(self._lock_fd)      # releases the lock
             self._lock_fd = None
 

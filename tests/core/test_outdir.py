@@ -165,6 +165,8 @@ def test_a_failed_first_build_leaves_no_folder(small, tmp_path, monkeypatch):
     monkeypatch.setattr(manual, "manual_html", broken)
     with pytest.raises(RuntimeError):
         build(small, tmp_path / "new")
+    with pytest.raises(RuntimeError):
+        build(small, tmp_path / "a" / "b" / "c")     # nor the parents made for it
     empty = tmp_path / "empty"
     empty.mkdir()
     with pytest.raises(RuntimeError):
