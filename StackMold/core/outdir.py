@@ -123,6 +123,40 @@ def read_manifest(folder):
     return data
 
 
+def legacy_manifest(folder):
+    """A manifest for a folder built before StackMold wrote manifests: its
+    report.json (format stackmold-report/...) lists the files of the build,
+    and the folder holds those files and nothing else. None otherwise."""
+    try:
+        with open(os.path.join(folder, "report.json"), encoding="utf-8") as f:
+            report = json.load(f)
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+    if not isinstance(report, dict) or not str(report.get("format", "")).startswith("stackmold-report/"):
+        return None
+    listed = report.get("files")
+    if not isinstance(listed, list) or not all(isinstance(x, str) for x in listed):
+        return None
+    present = []
+    for dirpath, dirs, files in os.walk(folder):
+        rel_dir = os.path.relpath(dirpath, folder)
+        if rel_dir == ".":
+            dirs[:] = [d for d in dirs if not _is_own_name(d)]
+            files = [n for n in files if not _is_own_name(n)]
+        for n in files:
+            present.append(os.path.normpath(os.path.join(rel_dir, n)).replace(os.sep, "/"))
+    if not present or not set(present) <= set(listed):
+        return None
+    return {"format": FORMAT, "files": [{"path": r, "sha256": file_digest(os.path.join(folder, r))}
+                                        for r in sorted(present)]}
+
+
+def manifest_of(folder):
+    """The manifest of an output folder StackMold wrote (also one written
+    before manifests existed), or None."""
+    return read_manifest(folder) or legacy_manifest(folder)
+
+
 def check_folder(path, inputs=(), what="output folder"):
     """The absolute output folder for a user-given `path`, or OutputError
     naming why not and what to use instead. Writes nothing.
@@ -157,7 +191,7 @@ def check_folder(path, inputs=(), what="output folder"):
             raise OutputError(f"the {what} {out} is read-only",
                               "make it writable or choose a folder you can write to")
         foreign = _foreign_entries(out)
-        manifest = read_manifest(out)
+        manifest = manifest_of(out) if foreign else None
         if manifest is not None:
             changed = changed_files(out, manifest)
             if changed:
@@ -276,7 +310,11 @@ class OwnedFolder:
         return False
 
     def _lock(self):
-        import fcntl
+        try:
+            import fcntl
+        except ImportError:      # not POSIX: no lock, the rest still holds
+            self._lock_fd = -1
+            return
         lock = os.path.join(self.path, LOCK)
         self._lock_created = not os.path.exists(lock)
         fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666 & ~_umask())
@@ -312,7 +350,8 @@ class OwnedFolder:
                         except OSError:
                             break
                         p = os.path.dirname(p)
-            os.close(self._lock_fd)      # releases the lock
+            if self._lock_fd >= 0:
+                os.close(self._lock_fd)      # releases the lock
             self._lock_fd = None
 
     def commit(self, files):
@@ -322,7 +361,7 @@ class OwnedFolder:
         or changed in the folder are never replaced: the commit is refused
         before anything moves."""
         files = sorted(set(files))
-        old = read_manifest(self.path) or {"files": []}
+        old = manifest_of(self.path) or {"files": []}
         old_hash = {}
         for e in old["files"]:
             if isinstance(e, dict) and isinstance(e.get("path"), str):

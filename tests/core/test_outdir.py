@@ -369,3 +369,18 @@ def test_several_builds_at_once_never_crash(tmp_path):
     m = outdir.read_manifest(str(out))
     assert m is not None and outdir.changed_files(str(out), m) == []
     assert temp_leftovers(tmp_path) == []
+
+
+def test_a_folder_built_before_manifests_is_still_stackmolds(small, tmp_path):
+    out = tmp_path / "stackmold-demo"
+    build(small, out)
+    os.unlink(out / outdir.MANIFEST)          # as an older StackMold left it
+    os.unlink(out / outdir.LOCK)
+    res = build(small, out)
+    assert outdir.read_manifest(str(out)) is not None and "report.json" in res.files
+    # but not once anything else is in it
+    os.unlink(out / outdir.MANIFEST)
+    (out / "laser" / "mine.svg").write_text("<svg/>")
+    with pytest.raises(OutputError, match="did not write"):
+        build(small, out)
+    assert (out / "laser" / "mine.svg").exists()
