@@ -557,7 +557,9 @@ class Planner:
             key = inputs_key(obj, inputs)
             t_inputs = time.perf_counter() - t0
             check_size(obj, inputs)
-            result = compute(inputs, self._cache, preview=bool(getattr(obj, "ShowPreview", True)))
+            result = self._results.get(key)      # the same inputs (undo, redo): the same mold
+            if result is None:
+                result = compute(inputs, self._cache, preview=bool(getattr(obj, "ShowPreview", True)))
         except StackMoldError as exc:
             # Keep the last good children, visibly out of date, and fail the
             # recompute: FreeCAD marks the planner Invalid and shows the error.
@@ -765,6 +767,10 @@ class _RecomputeObserver:
                     planner.touch()
                 continue
             proxy._result = getattr(proxy, "_results", {}).get(key)
+            if "Invalid" in planner.State and proxy._result is not None:
+                # Back to a good state after a failed recompute: clear FreeCAD's
+                # failure mark by recomputing it from the kept result (same parts).
+                planner.recompute()
             planner.purgeTouched()
             for o in doc.Objects:
                 if (is_mold_child(o) and o.Planner == planner) or \

@@ -242,3 +242,17 @@ def test_a_recompute_outside_a_step_is_its_own_named_step(doc, fc):
     doc.redo()
     doc.redo()
     consistent(planner, fc, 4)
+
+
+def test_undoing_a_failed_edit_gives_back_a_valid_mold(doc, fc, tmp_path):
+    planner = undoable_mold(doc, fc)
+    fc.make.edit(planner, SheetThickness=1000)
+    assert "Invalid" in planner.State and planner.Outdated
+    doc.undo()
+    consistent(planner, fc, 3)
+    assert "Invalid" not in planner.State and not planner.Outdated
+    assert "plan.json" in fc.StackMold.export(planner, str(tmp_path / "out")).files
+    doc.redo()
+    assert planner.Outdated and fc.po.is_up_to_date(planner)[0] is False
+    with pytest.raises(fc.Error, match="not up to date"):
+        fc.StackMold.export(planner, str(tmp_path / "out2"))
