@@ -19,6 +19,13 @@ list. So execute() creates the new children (shape set at once) and only
 marks the surplus ones stale; a document observer then removes the stale
 ones and recomputes the new ones when the recompute is over. Nothing is left
 touched or stale, and nothing recomputes from onChanged().
+
+A failed recompute raises, so FreeCAD marks the planner Invalid; the last
+good children stay and `Outdated` says they no longer match the inputs.
+`InputsDigest` and `PartIds` record what the children were built from, so
+that after an undo or redo the observer can tell a consistent mold (nothing
+to recompute) from one that needs a recompute. A recompute outside any
+transaction is made one named undo step ("Recompute mold").
 """
 
 import time
