@@ -64,6 +64,24 @@ class Component:
 
 
 @dataclass
+class Occupant:
+    """Something placed in the box besides sheets and props: a printed
+    fixture holding a component, a printed insert or a pin. `footprints`:
+    layer -> its section in that layer (mold frame); while placed it covers
+    and blocks there like a solid element (castability.md, rule 4)."""
+    id: str
+    kind: str                # "fixture" | "insert" | "pin"
+    footprints: dict         # layer -> shapely Polygon
+    component: Optional[str] = None
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def layers(self):
+        ks = sorted(self.footprints)
+        return (ks[0], ks[-1]) if ks else (0, -1)
+
+
+@dataclass
 class Instance:
     """The sliced model: what the planner plans and the verifier checks."""
     sheet_thickness: float
@@ -74,6 +92,7 @@ class Instance:
     eps_len: float = EPS_LEN
     eps_area: float = EPS_AREA
     extra: dict = field(default_factory=dict)   # unknown keys, kept on round trip
+    occupants: list = field(default_factory=list)   # [Occupant]
 
     # -- derived views (cheap; callers cache what they need) --
     def elements(self):

@@ -56,9 +56,74 @@ def instance_to_json(inst):
     if inst.components:
         d["components"] = [dict({"id": c.id, "kind": c.kind, "layers": list(c.layers)}, **c.extra)
                            for c in inst.components]
+    if getattr(inst, "occupants", None):
+        d["occupants"] = occupants_to_json(inst.occupants)
     for k, v in sorted(inst.extra.items()):
         d.setdefault(k, v)
     return d
+
+
+def occupants_to_json(occupants):
+    """[Occupant] -> the plan file's `occupants` list (footprints as WKT)."""
+    out = []
+    for o in occupants:
+        od = {"id": o.id, "kind": o.kind}
+        if o.component is not None:
+            od["component"] = o.component
+        od["footprints"] = {str(k): wkt(o.footprints[k]) for k in sorted(o.footprints)}
+        od.update({k: v for k, v in sorted(o.extra.items()) if k not in od})
+        out.append(od)
+    return out
+
+
+def occupants_from_json(raw, n_layers, ids):
+    """The plan file's `occupants` list -> [Occupant]; PlanFileError naming
+    the entry on anything wrong."""
+    from .model import Occupant
+    if raw is None:
+        return []
+    if not isinstance(raw, list):
+        _fail("occupants", "must be a list of {id, kind, footprints}")
+    out = []
+    for i, od in enumerate(raw):
+        w = f"occupants[{i}]"
+        if not isinstance(od, dict) or not isinstance(od.get("id"), str):
+            _fail(w, "needs an 'id'")
+        if od.get("kind") not in ("fixture", "insert", "pin"):
+            _fail(w, "'kind' must be fixture, insert or pin")
+        if od["id"] in ids:
+            _fail(w, f"id '{od['id']}' is used twice", "ids are unique across the plan")
+        ids.add(od["id"])
+        fps = od.get("footprints")
+        if not isinstance(fps, dict) or not fps:
+            _fail(w, "needs 'footprints', {layer: WKT polygon}")
+        footprints = {}
+        for key, text in fps.items():
+            try:
+                k = int(key)
+            except (TypeError, ValueError):
+                k = -1
+            if not 0 <= k < n_layers or str(k) != str(key).strip():
+                _fail(f"{w}.footprints", f"layer '{key}' is not within 0..{n_layers - 1}")
+            footprints[k] = _footprint(text, f"{w}.footprints[{key}]")
+        comp = od.get("component")
+        if comp is not None and not isinstance(comp, str):
+            _fail(w, "'component' must be the component's id")
+        out.append(Occupant(od["id"], od["kind"], footprints, comp,
+                            extra={k: v for k, v in od.items() if k not in ("id", "kind", "component", "footprints")}))
+    return out
+
+
+def _footprint(text, where):
+    """A footprint: a POLYGON, or a MULTIPOLYGON of valid polygons."""
+    if isinstance(text, str) and text.lstrip().upper().startswith("MULTIPOLYGON"):
+        try:
+            g = shapely.wkt.loads(text)
+        except (ShapelyError, ValueError, TypeError, AttributeError):
+            _fail(where, "broken WKT")
+        parts = [_polygon(shapely.wkt.dumps(p), where) for p in g.geoms]
+        return MultiPolygon(parts)
+    return _polygon(text, where)
 
 
 def plan_to_json(plan):
@@ -220,11 +285,12 @@ def instance_from_json(d, library=DEFAULT):
         comps.append(Component(cd["id"], str(cd.get("kind", "generic")), tuple(lay),
                                extra={k: v for k, v in cd.items() if k not in ("id", "kind", "layers")}))
     known = {"format", "units", "sheet_thickness", "outline", "materials", "layers",
-             "components", "steps", "summary", "eps_len", "eps_area"}
+             "components", "steps", "summary", "eps_len", "eps_area", "occupants"}
     inst = Instance(t, outline, mats, layers, comps,
                     eps_len=_number(d, "eps_len", "eps_len", positive=True, default=EPS_LEN),
                     eps_area=_number(d, "eps_area", "eps_area", positive=True, default=EPS_AREA),
                     extra={k: v for k, v in d.items() if k not in known})
+    inst.occupants = occupants_from_json(d.get("occupants"), len(layers), ids)
     return inst
 
 

@@ -21,6 +21,7 @@ from shapely.validation import explain_validity
 
 from .errors import StackMoldError
 from .model import Instance, Plan, RULES
+from . import occupants as _occ
 
 EMPTY, PROP, LIQUID, SOLID = "empty", "prop", "liquid", "solid"
 STATUSES = (EMPTY, PROP, LIQUID, SOLID)
@@ -28,7 +29,7 @@ STATUSES = (EMPTY, PROP, LIQUID, SOLID)
 SHEET_OPS = ("add_sheets", "remove_sheets")
 PROP_OPS = ("insert_prop", "remove_prop")
 BOOKING_OPS = ("insert_component", "insert_fixture")
-OPS = SHEET_OPS + PROP_OPS + ("cast", "cure") + BOOKING_OPS + ("demold",)
+OPS = SHEET_OPS + PROP_OPS + ("cast", "cure") + BOOKING_OPS + ("demold",) + tuple(o for o in _occ.OPS if o not in BOOKING_OPS)
 
 # Summary keys a plan may state; each must equal what its steps give.
 SUMMARY_COUNTS = ("casts", "cures", "sheet_ops", "prop_ops", "steps")
@@ -346,6 +347,8 @@ class Simulator:
             return "the step has no 'op'"
         if op not in OPS:
             return f"unknown operation '{op}' (the mold model knows {', '.join(OPS)})"
+        if _occ.handles(self, step):     # fixtures, inserts, pins (occupants.py)
+            return _occ.sim_structure(self, step)
         if op in SHEET_OPS:
             to = step.get("to")
             if isinstance(to, float) and to.is_integer():
@@ -398,6 +401,8 @@ class Simulator:
                 verb = "is" if len(liquid) == 1 else "are"
                 return (f"{self._names(liquid)} {verb} still liquid{when}: "
                         f"cure before {op.replace('_', ' ')} (only another cast or a cure may follow a cast)")
+        if _occ.handles(self, step):
+            return _occ.sim_apply(self, step, index)
         return getattr(self, "_" + op)(step, index)
 
     def _add_sheets(self, step, index):
@@ -413,6 +418,9 @@ class Simulator:
                     if a > g.eps_area:
                         return (f"sheet {j} cannot be placed: {self._full(i, True)} stands where sheet {j} "
                                 f"is solid ({_area_str(a)}); the sheet would have to pass through it")
+            why = _occ.sim_sheet(self, j, False)
+            if why:
+                return why
         self.H = K
         return None
 
@@ -430,6 +438,9 @@ class Simulator:
                         what = "a prop" if self.status[i] == PROP else "cured material"
                         return (f"sheet {j} cannot be lifted: {self._full(i, True)} rests on it "
                                 f"({_area_str(a)} of {what} over sheet {j}'s solid)")
+            why = _occ.sim_sheet(self, j, True)
+            if why:
+                return why
         self.H = K
         return None
 
@@ -467,7 +478,7 @@ class Simulator:
         if k >= self.H:
             return (f"prop {self._el(i)} (layer {k}) has no sheet to sit in: {self._sheets_text()}; "
                     f"add sheets up to {k + 1} first")
-        why = self._blocked_above(i)
+        why = self._blocked_above(i) + _occ.sim_blocking(self, i, True)
         if k > 0:
             held = g.on_sheet(i, k - 1) > g.eps_area or any(
                 g.layer[j] == k - 1 and self.status[j] in (PROP, SOLID) and g.overlap(i, j) > g.eps_area
@@ -494,7 +505,7 @@ class Simulator:
         k = g.layer[i]
         if self.status[i] != PROP:
             return f"{self._full(i)} holds no prop (it is {self.status[i]}): there is nothing to pull out"
-        why = self._blocked_above(i)
+        why = self._blocked_above(i) + _occ.sim_blocking(self, i, False)
         if why:
             return f"prop {self._el(i)} (layer {k}) cannot be pulled out: " + "; and ".join(why)
         self.status[i] = EMPTY
@@ -558,6 +569,9 @@ class Simulator:
             top = [b for b in comp if g.layer[b] == self.H - 1]
             if not top or not any(self._open_top(b) for b in top):
                 return self._closed_reason(mat, comp, top)
+        problem = _occ.sim_cast(self, listed, mat)     # occupants locked in, floating islands
+        if problem:
+            return problem
         for i in listed:
             self.status[i] = LIQUID
             self.cast_at[i] = index
@@ -589,7 +603,7 @@ class Simulator:
         """Some of element i's top is not covered by material standing above
         the placed sheets (props or cured elements of layers >= H)."""
         g = self.g
-        rest = g.polys[i]
+        rest = g.polys[i].difference(_occ.sim_cover(self, g.layer[i]))   # placed fixtures, inserts
         for j in g.near(i):
             if g.layer[j] >= self.H and self.status[j] != EMPTY and g.overlap(i, j) > 0:
                 rest = rest.difference(g.polys[j])
@@ -607,6 +621,9 @@ class Simulator:
                     f"{highest + 1}), or together with the empty elements above it")
         covering = sorted({j for b in top for j in g.near(b)
                            if g.layer[j] >= self.H and self.status[j] != EMPTY and g.overlap(b, j) > g.eps_area})
+        if not covering:
+            return (f"{head}: the top of {self._names(top)} (layer {self.H - 1}) is entirely covered by the placed "
+                    f"fixtures or inserts, so the liquid has no opening to be poured in")
         return (f"{head}: the top of {self._names(top)} (layer {self.H - 1}) is entirely covered by "
                 f"{self._names(covering, full=True)} standing above it, so the liquid has no opening to be "
                 f"poured in")
@@ -709,6 +726,8 @@ def verify(plan: Plan) -> VerifyResult:
     if problem:
         return fail(None, "instance", problem)
     sim = Simulator(plan.instance, g)
+    sim.rules = (plan.summary or {}).get("rules")
+    sim.castability = (plan.summary or {}).get("castability")
     # malformed steps and references to another instance make the plan
     # meaningless as a whole: report those before simulating anything
     for i, s in enumerate(steps):

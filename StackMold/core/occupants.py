@@ -1,0 +1,552 @@
+"""Occupants: what is placed in the box besides sheets and props, and the
+loose sheet pieces that must be kept from floating (castability.md,
+rules 4 and 5).
+
+- A *fixture* (a printed holder with its component), a printed *insert* and
+  a *pin* are solids in the mold frame with a footprint per layer
+  (`model.Occupant`). Each is placed by a step (`insert_fixture`,
+  `insert_insert`, `insert_pin`) and stays until demold unless a
+  `remove_*` step takes it out. Placing one needs the sheets of its layers
+  in the box, nothing solid or propped where it goes (bar the pocket it
+  shares with its cast) and something to rest on; while placed it covers
+  the compartments under it (no pouring through it) and blocks props and
+  sheets over it like cured material.
+- An *island* is a sheet piece enclosed by the object. Standing in a liquid
+  denser than the sheet it floats up unless a held piece of the sheet above
+  overlaps it or a pin holds it to a held piece or the base plate.
+
+The verifier calls the `sim_*` functions from its Simulator (one line per
+hook); the planner calls `Scheduler` to emit the steps at the right time.
+Plain shapely; no FreeCAD, no OCP.
+"""
+
+import math
+
+import shapely.wkt
+from shapely.geometry import Point, Polygon, MultiPolygon
+from shapely.ops import unary_union
+
+from .castability import THRESHOLDS
+from .model import Occupant
+
+PLACE_OPS = {"insert_fixture": "fixture", "insert_insert": "insert", "insert_pin": "pin"}
+REMOVE_OPS = {"remove_fixture": "fixture", "remove_insert": "insert", "remove_pin": "pin"}
+OPS = tuple(PLACE_OPS) + tuple(REMOVE_OPS)
+# sheet pieces narrower than this around a pin hole do not hold it
+PIN_DIAMETER = 2.0            # mm, steel dowel (small-part catalog)
+PIN_MARGIN = 1.0              # mm of sheet left around the hole
+BASE_DEPTH = 3.0              # mm a pin reaches into the base plate
+
+
+def threshold(source, name):
+    """A castability threshold from options, a dict of thresholds or the defaults."""
+    v = source.get(name) if isinstance(source, dict) else getattr(source, name, None)
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else THRESHOLDS[name]
+
+
+def _empty():
+    return Polygon()
+
+
+def _union(geoms):
+    geoms = [g for g in geoms if g is not None and not g.is_empty]
+    return unary_union(geoms) if geoms else _empty()
+
+
+def _parse(text):
+    try:
+        return shapely.wkt.loads(text) if isinstance(text, str) else _empty()
+    except Exception:
+        return _empty()
+
+
+def pockets(o):
+    """layer -> the part of the occupant's footprint it is designed to share
+    with the cast (the component's body, an insert's whole footprint)."""
+    if o.kind == "insert":
+        return dict(o.footprints)
+    if o.kind == "pin":
+        return {}
+    raw = o.extra.get("pockets") or {}
+    return {int(k): _parse(v) for k, v in raw.items()}
+
+
+def pin_occupants(pins, n_layers):
+    """The plan's `pins` list as occupants (a disc in every layer it crosses)."""
+    out = []
+    for p in pins or []:
+        try:
+            a, b = int(p["layers"][0]), int(p["layers"][-1])
+            x, y = float(p["xy"][0]), float(p["xy"][1])
+            r = 0.5 * float(p["diameter"])
+        except (KeyError, IndexError, TypeError, ValueError):
+            continue
+        disc = Point(x, y).buffer(r, 32)
+        fps = {k: disc for k in range(max(a, 0), min(b, n_layers - 1) + 1)}
+        out.append(Occupant(str(p.get("id")), "pin", fps, None, {"pin": p}))
+    return out
+
+
+def all_occupants(instance):
+    """Fixtures and inserts of the instance and its pins, by id."""
+    occ = {o.id: o for o in getattr(instance, "occupants", []) or []}
+    for o in pin_occupants(instance.extra.get("pins"), len(instance.layers)):
+        occ.setdefault(o.id, o)
+    return occ
+
+
+def passage(o, j):
+    """What sheet j must leave open for the occupant: every footprint at
+    or below layer j (it is lowered into place from above)."""
+    return _union([fp for k, fp in o.footprints.items() if k <= j])
+
+
+# ------------------------------------------------------------ verifier
+
+class _State:
+    def __init__(self, sim):
+        self.all = all_occupants(sim.g.inst)
+        self.by_component = {o.component: o for o in self.all.values() if o.component}
+        self.placed = {}          # id -> step index
+        self.sim = sim
+
+
+def _st(sim):
+    st = getattr(sim, "_occupants", None)
+    if st is None:
+        st = _State(sim)
+        sim._occupants = st
+    return st
+
+
+def _area(a):
+    return f"{a:.1f} mm²" if a >= 0.1 else f"{a:.3f} mm²"
+
+
+def _occupant_of_step(sim, step):
+    st = _st(sim)
+    oid = step.get("id")
+    return st.all.get(oid) or (st.by_component.get(oid) if step.get("op") in ("insert_component", "insert_fixture")
+                               else None)
+
+
+def handles(sim, step):
+    """True when the occupant rules decide this step (an occupant op, or a
+    component booking whose component has a real fixture)."""
+    op = step.get("op")
+    if op in ("insert_component", "insert_fixture"):     # a booked component without a fixture: verify.py
+        return _occupant_of_step(sim, step) is not None
+    return op in OPS
+
+
+def sim_structure(sim, step):
+    op = step.get("op")
+    oid = step.get("id")
+    if not isinstance(oid, str):
+        return f"{op} needs 'id', the {op.split('_', 1)[1]}'s id"
+    o = _occupant_of_step(sim, step)
+    if o is None:
+        return (f"plan refers to {op.split('_', 1)[1]} {oid} which is not among this plan's occupants "
+                f"or pins: is the plan for another instance?")
+    want = PLACE_OPS.get(op) or REMOVE_OPS.get(op)
+    if want and o.kind != want:
+        return f"{op} names {oid}, which is a {o.kind}: use {op.split('_')[0]}_{o.kind}"
+    return None
+
+
+def sim_apply(sim, step, index):
+    o = _occupant_of_step(sim, step)
+    if step["op"].startswith("remove_"):
+        return _remove(sim, o, index)
+    return _place(sim, o, index)
+
+
+def _what(o):
+    if o.kind == "fixture":
+        return f"fixture {o.id}" + (f" (component {o.component})" if o.component else "")
+    return f"{o.kind} {o.id}"
+
+
+def _place(sim, o, index):
+    st, g = _st(sim), sim.g
+    if o.id in st.placed:
+        return f"{_what(o)} is already placed (step {st.placed[o.id] + 1})"
+    first, last = o.layers
+    if last >= sim.H:
+        return (f"{_what(o)} crosses layers {first}..{last} but {sim._sheets_text()}: "
+                f"add sheets up to {last + 1} before placing it")
+    pk = pockets(o)
+    for k, fp in sorted(o.footprints.items()):
+        for i in g.by_layer[k] if 0 <= k < g.n_layers else []:
+            a = g.polys[i].intersection(fp).area
+            if a <= g.eps_area:
+                continue
+            if sim.status[i] != "empty":
+                return (f"{_what(o)} collides with {sim._full(i, True)} in layer {k} ({_area(a)}): "
+                        f"place it before that compartment is filled, or after the prop is out")
+            outside = g.polys[i].intersection(fp).difference(pk.get(k, _empty())).area
+            if outside > g.eps_area:
+                return (f"{_what(o)} reaches {_area(outside)} into {sim._full(i)} beyond its pocket: "
+                        f"the cast would lock it in; make its holder clear the cavity")
+        # what stands above its footprint keeps it from being lowered in
+        for i in range(len(g.els)):
+            if g.layer[i] > k and sim.status[i] != "empty":
+                a = g.polys[i].intersection(fp).area
+                if a > g.eps_area:
+                    return (f"{_what(o)} cannot be lowered into layer {k}: {sim._full(i, True)} stands over "
+                            f"its place ({_area(a)})")
+        for pid in st.placed:
+            q = st.all[pid]
+            if k in q.footprints:
+                a = q.footprints[k].intersection(fp).area
+                if a > g.eps_area:
+                    return f"{_what(o)} collides with {_what(q)} in layer {k} ({_area(a)})"
+    if not _supported(sim, o):
+        return (f"{_what(o)} is not supported: nothing under layer {first} holds it up (no sheet, cured "
+                f"material or placed part below its footprint); rest it on a sheet")
+    st.placed[o.id] = index
+    return None
+
+
+def _supported(sim, o):
+    first = o.layers[0]
+    if first == 0 or o.kind == "pin":
+        return True           # the base plate, or a pin's own anchor (checked by the island rule)
+    g, st = sim.g, _st(sim)
+    fp = o.footprints[first]
+    below = first - 1
+    held = [g.sheet(below).difference(passage(o, below))]
+    held += [g.polys[i] for i in g.by_layer[below] if sim.status[i] in ("solid", "prop")]
+    held += [st.all[p].footprints[below] for p in st.placed if below in st.all[p].footprints]
+    return fp.intersection(_union(held)).area > g.eps_area
+
+
+def _remove(sim, o, index):
+    st, g = _st(sim), sim.g
+    if o.id not in st.placed:
+        return f"{_what(o)} is not placed: there is nothing to take out"
+    pk = pockets(o)
+    for k, fp in o.footprints.items():
+        free = fp.difference(pk.get(k, _empty()))
+        for i in range(len(g.els)):
+            if sim.status[i] == "empty" or g.layer[i] < k:
+                continue
+            region = fp if g.layer[i] > o.layers[1] else free
+            a = g.polys[i].intersection(region).area
+            if a > g.eps_area:
+                return (f"{_what(o)} cannot be taken out: {sim._full(i, True)} holds it "
+                        f"({_area(a)} over its layer-{k} footprint)")
+    del st.placed[o.id]
+    return None
+
+
+def sim_cover(sim, k):
+    """Union of the footprints, in layers >= k, of the placed occupants."""
+    st = _st(sim)
+    return _union([fp for p in st.placed for kk, fp in st.all[p].footprints.items() if kk >= k])
+
+
+def covered_by_occupants(state_or_plan, layer):
+    """What placed fixtures and inserts cover over the compartments of
+    `layer`: a Simulator (its placed occupants) or, for a plan, every
+    occupant of the plan (upper bound)."""
+    if hasattr(state_or_plan, "g") and hasattr(state_or_plan, "status"):
+        return sim_cover(state_or_plan, layer)
+    inst = getattr(state_or_plan, "instance", state_or_plan)
+    return _union([fp for o in getattr(inst, "occupants", []) or [] for k, fp in o.footprints.items()
+                   if k >= layer])
+
+
+def sim_blocking(sim, i, inserting):
+    """Why a prop cannot go into / come out of element i because of an
+    occupant: one standing over it, or (inserting) one in the compartment."""
+    st, g = _st(sim), sim.g
+    k = g.layer[i]
+    why = []
+    for pid in st.placed:
+        o = st.all[pid]
+        for kk, fp in o.footprints.items():
+            if kk > k or (inserting and kk == k):
+                a = g.polys[i].intersection(fp).area
+                if a > g.eps_area:
+                    where = "stands over it" if kk > k else "stands in its compartment"
+                    why.append(f"{_what(o)} {where} ({_area(a)} in layer {kk})")
+                    break
+    return why
+
+
+def sim_sheet(sim, j, lifting):
+    """Why sheet j cannot be lifted (or lowered) past the placed occupants:
+    one resting on it, or wider above it than its cut-out."""
+    st, g = _st(sim), sim.g
+    for pid in st.placed:
+        o = st.all[pid]
+        solid = g.sheet(j).difference(passage(o, j))
+        for k, fp in o.footprints.items():
+            if k > j:
+                a = fp.intersection(solid).area
+                if a > g.eps_area:
+                    verb = "lifted" if lifting else "placed"
+                    return (f"sheet {j} cannot be {verb}: {_what(o)} rests on it ({_area(a)} of its layer-{k} "
+                            f"footprint over sheet {j}'s solid); take it out first")
+    return None
+
+
+def sim_cast(sim, listed, mat):
+    """Occupant and island problems of a cast (None when fine): the cast
+    must not lock an occupant in beyond its pocket, and no loose island
+    piece may stand in a liquid denser than the sheet (rule 5)."""
+    st, g = _st(sim), sim.g
+    for pid in st.placed:
+        o = st.all[pid]
+        pk = pockets(o)
+        for i in listed:
+            k = g.layer[i]
+            if k in o.footprints:
+                a = g.polys[i].intersection(o.footprints[k]).difference(pk.get(k, _empty())).area
+                if a > g.eps_area:
+                    return (f"the cast of {mat} would lock {_what(o)} in: it reaches {_area(a)} into "
+                            f"{sim._full(i)} beyond its pocket")
+    if not _islands_apply(sim):
+        return None
+    m = g.inst.materials.get(mat)
+    density = float(getattr(m, "density_g_per_ml", 1.1) if m else 1.1)
+    limit = threshold(getattr(sim, "castability", None) or {}, "sheet_density")
+    if density <= limit:
+        return None
+    for k, piece in floating_islands(g, sim.H, listed, placed_pins(sim)):
+        p = piece.representative_point()
+        return (f"a loose island of sheet {k} ({_area(piece.area)} near x={p.x:.1f}, y={p.y:.1f}) stands in the "
+                f"liquid {mat} ({density:g} g/ml, denser than the sheet's {limit:g} g/ml) and would float up: "
+                f"pin it to the base plate or a held piece, or hold it by the sheet above")
+    return None
+
+
+def _islands_apply(sim):
+    rules = getattr(sim, "rules", None)
+    return rules == "mold-model/2" or bool(sim.g.inst.extra.get("pins"))
+
+
+def placed_pins(sim):
+    st = _st(sim)
+    return [st.all[p].extra["pin"] for p in st.placed if st.all[p].kind == "pin"]
+
+
+def skipped(sim):
+    """Checks of this module the plan gave no data for."""
+    if _islands_apply(sim):
+        return []
+    return ["rule 5 (islands): a mold-model/1 plan without pins; loose islands were not checked"]
+
+
+# ------------------------------------------------------------ islands
+
+def _pieces(geom):
+    if isinstance(geom, Polygon):
+        return [geom] if not geom.is_empty else []
+    return [p for p in getattr(geom, "geoms", []) if isinstance(p, Polygon) and not p.is_empty]
+
+
+class _Sheets:
+    """Sheet pieces per layer (R - C_k), islands marked, for one instance."""
+
+    def __init__(self, g):
+        self.g = g
+        self._pieces = {}
+
+    def pieces(self, k):
+        if k not in self._pieces:
+            g = self.g
+            r = g.outline.exterior
+            out = []
+            for p in _pieces(g.sheet(k)):
+                if p.area > g.eps_area:
+                    out.append((p, p.distance(r) > g.eps_len))
+            self._pieces[k] = out
+        return self._pieces[k]
+
+
+def _sheets(g):
+    s = getattr(g, "_occ_sheets", None)
+    if s is None:
+        s = _Sheets(g)
+        g._occ_sheets = s
+    return s
+
+
+def _pinned(sheets, k, piece, pins):
+    for p in pins:
+        a, b = int(p["layers"][0]), int(p["layers"][-1])
+        if not a <= k <= b:
+            continue
+        pt = Point(float(p["xy"][0]), float(p["xy"][1]))
+        if not piece.contains(pt):
+            continue
+        if a == 0:
+            return True        # into the base plate
+        for end in (a, b):
+            for q, island in sheets.pieces(end):
+                if not island and q.contains(pt):
+                    return True
+    return False
+
+
+def _held(sheets, k, piece, H, pins, depth=0):
+    """A non-island piece is held by the brackets; an island by a pin or by
+    a held piece of the placed sheet above overlapping it."""
+    if _pinned(sheets, k, piece, pins):
+        return True
+    if k + 1 >= H or depth > 64:
+        return False
+    g = sheets.g
+    for q, island in sheets.pieces(k + 1):
+        if q.intersection(piece).area > g.eps_area:
+            if not island or _held(sheets, k + 1, q, H, pins, depth + 1):
+                return True
+    return False
+
+
+def floating_islands(g, H, listed, pins):
+    """[(layer, piece)] of placed island pieces touching the liquid of
+    element indices `listed` and neither pinned nor held from above."""
+    sheets = _sheets(g)
+    out = []
+    liquid = {}
+    for i in listed:
+        liquid.setdefault(g.layer[i], []).append(g.polys[i])
+    for k in range(min(H, g.n_layers) - 1, -1, -1):
+        near = liquid.get(k, []) + liquid.get(k - 1, [])
+        if not near:
+            continue
+        for piece, island in sheets.pieces(k):
+            if not island:
+                continue
+            if not any(piece.distance(e) <= g.eps_len for e in liquid.get(k, [])) and \
+                    not any(piece.intersection(e).area > g.eps_area for e in liquid.get(k - 1, [])):
+                continue
+            if not _held(sheets, k, piece, H, pins):
+                out.append((k, piece))
+    return out
+
+
+def make_pin(g, k, piece, pin_id, diameter=PIN_DIAMETER, thickness=None):
+    """A pin down through island `piece` of sheet k and the sheet pieces
+    under it into a held piece or the base plate, or None when its column
+    meets a cavity before anything holds it."""
+    sheets = _sheets(g)
+    r = 0.5 * diameter + PIN_MARGIN
+    region = piece.buffer(-r)
+    if region.is_empty:
+        return None
+    j = k - 1
+    anchor = None
+    while j >= 0:
+        nxt = None
+        for q, island in sheets.pieces(j):
+            cand = region.intersection(q.buffer(-r))
+            if cand.area > 1e-6:
+                nxt = (cand, island)
+                break
+        if nxt is None:
+            return None           # a cavity under it: a pin there would stand in the cast
+        region = nxt[0]
+        if not nxt[1]:
+            anchor = j
+            break
+        j -= 1
+    first = 0 if anchor is None else anchor
+    pt = _inner_point(region)
+    t = float(thickness or g.inst.sheet_thickness)
+    length = (k - first + 1) * t + (BASE_DEPTH if anchor is None else 0.0)
+    return {"id": pin_id, "diameter": diameter, "length": round(length, 3),
+            "pieces": list(range(first, k + 1)), "layers": [first, k],
+            "xy": [round(pt.x, 4), round(pt.y, 4)], "anchor": "base plate" if anchor is None else f"sheet {anchor}"}
+
+
+def _inner_point(region):
+    from shapely.ops import polylabel
+    best = max(_pieces(region), key=lambda p: p.area)
+    try:
+        return polylabel(best, tolerance=0.05)
+    except Exception:
+        return best.representative_point()
+
+
+# ------------------------------------------------------------ planner
+
+class Scheduler:
+    """When the planner's steps place and take out occupants: each fixture
+    and insert right before the first cast that fills its pocket, taken out
+    when the next casts begin once every pocket compartment is cured; pins
+    before the first cast whose liquid would float an island."""
+
+    def __init__(self, instance):
+        from .verify import _Geometry
+        self.inst = instance
+        self.g = _Geometry(instance)
+        self.pending = [o for o in getattr(instance, "occupants", []) or [] if o.kind != "pin"]
+        self.placed = []
+        self.pins = list(instance.extra.get("pins") or [])
+        self.cured = set()
+
+    def _pocket_elements(self, o):
+        g = self.g
+        out = set()
+        for k, fp in pockets(o).items():
+            for i in g.by_layer[k] if 0 <= k < g.n_layers else []:
+                if g.polys[i].intersection(fp).area > g.eps_area:
+                    out.add(g.els[i].id)
+        return out
+
+    def removals(self):
+        """remove_* steps for occupants whose pockets are all cured."""
+        steps = []
+        keep = []
+        for o in self.placed:
+            if self._pocket_elements(o) <= self.cured:
+                steps.append({"op": f"remove_{o.kind}", "id": o.id})
+            else:
+                keep.append(o)
+        self.placed = keep
+        return steps
+
+    def before_cast(self, ids, H, materials):
+        """Steps to put in right before a cast group of element ids `ids`
+        (H sheets placed)."""
+        steps = []
+        ids = set(ids)
+        left = []
+        for o in self.pending:
+            if self._pocket_elements(o) & ids:
+                steps.append({"op": f"insert_{o.kind}", "id": o.id})
+                self.placed.append(o)
+            else:
+                left.append(o)
+        self.pending = left
+        dense = any(float(getattr(self.inst.materials.get(m), "density_g_per_ml", 1.1))
+                    > THRESHOLDS["sheet_density"] for m in materials)
+        if dense:
+            listed = [self.g.index[x] for x in ids if x in self.g.index]
+            while True:
+                floating = floating_islands(self.g, H, listed, self.pins)
+                if not floating:
+                    break
+                k, piece = floating[0]
+                pin = make_pin(self.g, k, piece, f"pin_{len(self.pins) + 1}")
+                if pin is None:
+                    break            # nothing holds it: the verifier names it
+                self.pins.append(pin)
+                steps.append({"op": "insert_pin", "id": pin["id"]})
+        return steps
+
+    def after_cure(self, ids):
+        self.cured |= set(ids)
+
+    def leftover(self):
+        """Occupants never placed (no cast fills their pocket): placed at the
+        end so the plan still says where they go."""
+        steps = [{"op": f"insert_{o.kind}", "id": o.id} for o in self.pending]
+        self.placed += self.pending
+        self.pending = []
+        return steps
+
