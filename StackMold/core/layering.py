@@ -31,7 +31,6 @@ import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Polygon, box
 
-from .fabrication.fixtures import booked_layers
 from . import components as component_library
 from . import brushes as selectors
 from . import meshio, slicer
@@ -541,8 +540,15 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     for c in components:
         spec, comp = _component(c, R, translation, t, n)
         _check_on_surface(spec, placed)
-        # the plan books exactly the layers the fixture's holder and pocket cross
-        comp.layers = booked_layers(spec, inst)
+        spec = _snap_to_surface(spec, placed)
+        comp.extra["point"] = [round(x, 6) for x in spec.point]
+        # the fixture is an occupant of the plan: its layers are what it occupies
+        from . import occupants
+        from .fabrication.labels import fixture_id
+        occ = occupants.fixture_occupant(spec, inst, fixture_id(spec.id),
+                                         getattr(options, "min_inlet", None), getattr(options, "print_clearance", None))
+        comp.layers = occ.layers
+        inst.occupants.append(occ)
         comp_specs.append(spec)
         inst.components.append(comp)
     return Layered(inst, placed, tuple(map(tuple, R.tolist())), tuple(translation.tolist()),
@@ -746,6 +752,65 @@ def _check_on_surface(spec, placed):
         raise ParameterError(f"component '{spec.id}' is {best:.1f} mm off the surface of the model",
                              "place it on the surface (pick the point on a face, in the model's frame "
                              "after --scale)")
+
+
+SNAP_STEP = 0.05  # mm
+
+
+def _inside_model(placed, q):
+    """q inside (or on) one of the parts: the outer surface of the whole
+    object is where this turns false, not the faces between two parts."""
+    from .occ.shapes import point_inside
+    for m in placed:
+        if m.kind == "mesh":
+            T = m.mesh.vertices[m.mesh.triangles]
+            if len(T) and _ray_parity(q, T):
+                return True
+        elif m.shape is not None and point_inside(m.shape, q):
+            return True
+    return False
+
+
+def _ray_parity(q, T):
+    """Point in a closed mesh: odd number of triangle crossings of the ray +z."""
+    a, b, c = T[:, 0, :2] - q[:2], T[:, 1, :2] - q[:2], T[:, 2, :2] - q[:2]
+    d1 = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    d2 = b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0]
+    d3 = c[:, 0] * a[:, 1] - c[:, 1] * a[:, 0]
+    hit = ((d1 > 0) & (d2 > 0) & (d3 > 0)) | ((d1 < 0) & (d2 < 0) & (d3 < 0))
+    if not hit.any():
+        return False
+    tot = d1 + d2 + d3
+    w = np.where(np.abs(tot) > 1e-15, tot, 1.0)
+    z = (d2 * T[:, 0, 2] + d3 * T[:, 1, 2] + d1 * T[:, 2, 2]) / w
+    return int(np.count_nonzero(hit & (z > q[2]))) % 2 == 1
+
+
+def _snap_to_surface(spec, placed):
+    """Move the component's point along its axis onto the object's outer
+    surface (where the axis leaves the object) when that is within
+    ON_SURFACE; refuse a point farther in or out, naming the distance. A
+    point on a face between two parts is inside the object, not on it."""
+    p = np.asarray(spec.point, dtype=float)
+    nv = np.asarray(spec.normal, dtype=float)
+    inside = _inside_model(placed, p)
+    reach = 20.0
+    steps = int(reach / SNAP_STEP)
+    found = None
+    for i in range(1, steps + 1):
+        s = i * SNAP_STEP * (1.0 if inside else -1.0)
+        if _inside_model(placed, p + s * nv) != inside:
+            found = s - (0.5 * SNAP_STEP if inside else -0.5 * SNAP_STEP)
+            break
+    if found is None or abs(found) > ON_SURFACE:
+        where = "inside" if inside else "outside"
+        dist = f"{abs(found):.1f} mm" if found is not None else f"more than {reach:g} mm"
+        raise ParameterError(f"component '{spec.id}' lies {dist} {where} the model along its axis "
+                             f"(the surface is {'farther out' if inside else 'farther in'})",
+                             "put its point on the outer surface of the model (not on a face between two "
+                             "parts), with its axis along the outward normal")
+    q = p + found * nv
+    return replace(spec, point=tuple(float(x) for x in q))
 
 
 def _component(c, R, translation, t, n):

@@ -209,16 +209,25 @@ def _place(sim, o, index):
 
 
 def _supported(sim, o):
-    first = o.layers[0]
-    if first == 0 or o.kind == "pin":
-        return True           # the base plate, or a pin's own anchor (checked by the island rule)
+    """It rests somewhere: on the base plate, or a footprint of some layer
+    k lies over sheet k-1's solid, cured or propped material of layer k-1
+    or another placed occupant (a holder over the top sheet rests on it)."""
+    if o.kind == "pin":
+        return True           # a pin's anchor is checked by the island rule
     g, st = sim.g, _st(sim)
-    fp = o.footprints[first]
-    below = first - 1
-    held = [g.sheet(below).difference(passage(o, below))]
-    held += [g.polys[i] for i in g.by_layer[below] if sim.status[i] in ("solid", "prop")]
-    held += [st.all[p].footprints[below] for p in st.placed if below in st.all[p].footprints]
-    return fp.intersection(_union(held)).area > g.eps_area
+    layered = dict(o.footprints)
+    if o.extra.get("above"):
+        layered[g.n_layers] = _parse(o.extra["above"])
+    for k, fp in layered.items():
+        if k == 0:
+            return True
+        below = k - 1
+        held = [g.sheet(below).difference(passage(o, below))]
+        held += [g.polys[i] for i in g.by_layer[below] if sim.status[i] in ("solid", "prop")]
+        held += [st.all[p].footprints[below] for p in st.placed if below in st.all[p].footprints]
+        if fp.intersection(_union(held)).area > g.eps_area:
+            return True
+    return False
 
 
 def _remove(sim, o, index):
@@ -243,7 +252,8 @@ def _remove(sim, o, index):
 def sim_cover(sim, k):
     """Union of the footprints, in layers >= k, of the placed occupants."""
     st = _st(sim)
-    return _union([fp for p in st.placed for kk, fp in st.all[p].footprints.items() if kk >= k])
+    return _union([fp for p in st.placed for kk, fp in st.all[p].footprints.items() if kk >= k] +
+                  [_parse(st.all[p].extra.get("above")) for p in st.placed if st.all[p].extra.get("above")])
 
 
 def covered_by_occupants(state_or_plan, layer):
@@ -486,7 +496,7 @@ class Scheduler:
         self.g = _Geometry(instance)
         self.pending = [o for o in getattr(instance, "occupants", []) or [] if o.kind != "pin"]
         self.placed = []
-        self.pins = list(instance.extra.get("pins") or [])
+        self.pins = []
         self.cured = set()
 
     def _pocket_elements(self, o):
@@ -503,7 +513,8 @@ class Scheduler:
         steps = []
         keep = []
         for o in self.placed:
-            if self._pocket_elements(o) <= self.cured:
+            lifts_off = o.kind != "fixture" or o.extra.get("removable")
+            if lifts_off and self._pocket_elements(o) <= self.cured:
                 steps.append({"op": f"remove_{o.kind}", "id": o.id})
             else:
                 keep.append(o)
@@ -550,3 +561,62 @@ class Scheduler:
         self.pending = []
         return steps
 
+
+
+# ------------------------------------------------------------ making occupants
+
+def _wkt(g):
+    from .planfile import wkt
+    return wkt(g)
+
+
+def _inlet_left(instance, geo, min_inlet):
+    """None, or (element id, layer) whose top the holder leaves without a
+    pour opening of `min_inlet`: the highest compartment the component
+    reaches into, when nothing of it continues above."""
+    if not geo.pockets:
+        return None
+    kt = max(geo.pockets)
+    layer = instance.layers[kt]
+    above = instance.layers[kt + 1].elements if kt + 1 < len(instance.layers) else []
+    cover = _union([fp for k, fp in geo.footprints.items() if k >= kt] +
+                   ([geo.above[0]] if geo.above is not None else []))
+    for e in layer.elements:
+        if e.polygon.intersection(geo.pockets[kt]).area <= instance.eps_area:
+            continue
+        if any(a.material == e.material and a.polygon.intersection(e.polygon).area > instance.eps_area
+               for a in above):
+            continue          # its compartment goes on up: poured from above
+        open_ = e.polygon.difference(cover)
+        if open_.is_empty or open_.buffer(-0.5 * min_inlet).is_empty:
+            return e.id, kt
+    return None
+
+
+def fixture_occupant(spec, instance, fixture_id, min_inlet=None, clearance=None):
+    """The Occupant of ComponentSpec `spec`'s fixture in `instance`. The
+    holder keeps its cast a pour opening of `min_inlet`: a thinner wall is
+    tried, else the component is refused with the reason."""
+    from .errors import ParameterError
+    from .fabrication import fixtures
+    min_inlet = THRESHOLDS["min_inlet"] if min_inlet is None else float(min_inlet)
+    clearance = THRESHOLDS["print_clearance"] if clearance is None else float(clearance)
+    bad = None
+    for wall in (fixtures.WALL, 1.2):
+        geo = fixtures.geometry(spec, instance, wall, clearance)
+        bad = _inlet_left(instance, geo, min_inlet)
+        if bad is None:
+            break
+    if bad is not None:
+        raise ParameterError(
+            f"component '{spec.id}': its holder covers the top of {bad[0]} (layer {bad[1]}), leaving no pour "
+            f"opening of {min_inlet:g} mm for the cast around it",
+            "place the component on a side face (axis level), or where the top is wider than "
+            f"its holder plus {min_inlet:g} mm")
+    extra = {"pockets": {str(k): _wkt(v) for k, v in sorted(geo.pockets.items())},
+             "wall": wall, "clearance": clearance, "removable": bool(geo.removable),
+             "point": [round(float(x), 6) for x in spec.point],
+             "normal": [round(float(x), 6) for x in spec.normal]}
+    if geo.above is not None:
+        extra["above"] = _wkt(geo.above[0])
+    return Occupant(fixture_id, "fixture", dict(geo.footprints), spec.id, extra)

@@ -43,6 +43,7 @@ import time
 from . import progress as _progress
 from .model import Plan, RULES
 from .relations import Relations, bits
+from . import occupants as _occupants
 
 # Down-closed candidate sets per material and state beyond which a state's
 # branches are the heuristic ones (the search then proves nothing by itself).
@@ -798,7 +799,11 @@ class _Builder:
         self.S = 0
         self.steps = []
         inst = rel.instance
-        self.pending_components = sorted(inst.components, key=lambda c: (c.layers[0], c.id))
+        # components with a real fixture are placed as occupants (occupants.py)
+        self.occ = _occupants.Scheduler(inst)
+        fixed = {o.component for o in getattr(inst, "occupants", []) or [] if o.component}
+        self.pending_components = sorted((c for c in inst.components if c.id not in fixed),
+                                         key=lambda c: (c.layers[0], c.id))
         self.touched_layers = set()
 
     def _blk(self, p, cap):
@@ -889,11 +894,13 @@ class _Builder:
 
     def cast_group(self, members, joint):
         rel = self.rel
+        self.steps += self.occ.removals()
         self.transition(joint.H, joint.props)
         U = 0
         for ph in members:
             U |= ph.X
         self.book_components(U)
+        self.steps += self.occ.before_cast([rel.ids[i] for i in bits(U)], self.H, [ph.material for ph in members])
         minutes = 0.0
         for ph in members:
             ids = [rel.ids[i] for i in bits(ph.X)]
@@ -903,6 +910,7 @@ class _Builder:
             minutes = max(minutes, float(mat.cure_minutes) if mat else 0.0)
         self.steps.append({"op": "cure", "minutes": int(minutes) if minutes == int(minutes) else minutes})
         self.S |= U
+        self.occ.after_cure([rel.ids[i] for i in bits(U)])
 
     def finish(self):
         if self.props:
@@ -913,6 +921,11 @@ class _Builder:
                 self.H = c.layers[-1] + 1
             self.steps.append({"op": "insert_component", "id": c.id})
         self.pending_components = []
+        self.steps += self.occ.leftover()
+        if self.occ.pins:
+            self.rel.instance.extra["pins"] = self.occ.pins     # the plan file's `pins`
+        else:
+            self.rel.instance.extra.pop("pins", None)
         self.steps.append({"op": "demold"})
         return self.steps
 

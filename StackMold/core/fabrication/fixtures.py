@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass, field
 
 from shapely.geometry import MultiPoint, Polygon
+from shapely.ops import unary_union
 
 from .. import occ
 
@@ -165,9 +166,106 @@ def z_extent(spec, wall=WALL):
     return min(zs), max(zs)
 
 
-def booked_layers(spec, instance, wall=WALL):
-    """(first, last) layer the component and its holder cross: a layer
-    counts when they reach more than a micrometre into its slab."""
+MIN_WALL = 1.0   # mm of holder above and below the pocket once snapped to the sheets
+
+
+@dataclass
+class Geometry:
+    """Where a fixture is, layer by layer: `footprints` (holder and
+    component together), `pockets` (the component's part in the cavity,
+    which the cast shares), `holder` pieces {layer: (polygon, z0, z1)},
+    `above` (polygon, z0, z1) of a holder rising over the top sheet, and
+    the sheets' `cutouts` (with the print clearance)."""
+    footprints: dict
+    pockets: dict
+    holder: dict
+    above: object
+    cutouts: dict
+    layers: tuple
+    removable: bool
+
+
+def _bounds(instance):
+    zs = sorted({float(l.z0) for l in instance.layers} | {float(instance.layers[-1].z1)})
+    return zs
+
+
+def geometry(spec, instance, wall=WALL, clearance=None):
+    """The fixture of ComponentSpec `spec` in `instance`: a holder block
+    around the component's exposed half whose bottom and top are snapped
+    to sheet faces (so it rests on the sheet under it), kept out of every
+    layer's cavity (only the component reaches in), with cut-outs of
+    `clearance` per side in the sheets it passes (castability.md 4, 7)."""
+    d, clr, length, w, dp, (sx, sy, top) = _sizes(spec, wall)
+    if clearance is not None:
+        clr = float(clearance)
+        sx, sy = w + 2 * (wall + clr), dp + 2 * (wall + clr)
+    axis = _unit(spec.normal)
+    p = tuple(float(c) for c in spec.point)
+    hull = MultiPoint([(q[0], q[1]) for q in _box_corners(p, axis, sx, sy, 0.0, top)]).convex_hull
+    pocket = _box_corners(p, axis, w + 2 * clr, dp + 2 * clr, -length / 2, length / 2 + clr)
+    outer = _box_corners(p, axis, w + 2 * clr, dp + 2 * clr, 0.0, length / 2 + clr)
+    pz0, pz1 = min(q[2] for q in outer), max(q[2] for q in outer)
+    zs = _bounds(instance)
+    zb = max([z for z in zs if z <= pz0 - MIN_WALL + 1e-9] or [zs[0]])
+    ups = [z for z in zs if z >= pz1 + MIN_WALL - 1e-9]
+    top_z = zs[-1]
+    zt = min(ups) if ups else pz1 + MIN_WALL
+    eps = instance.eps_area
+    bz0, bz1 = min(q[2] for q in pocket), max(q[2] for q in pocket)
+    footprints, pockets, holder = {}, {}, {}
+    for layer in instance.layers:
+        k = layer.index
+        cav = instance.cavity(k)
+        body = _slab_footprint(pocket, layer.z0, layer.z1)
+        if body is not None and (min(bz1, layer.z1) - max(bz0, layer.z0) <= 1e-3 or body.area <= eps):
+            body = None
+        h = None
+        if min(zt, layer.z1) - max(zb, layer.z0) > 1e-3:
+            h = hull.difference(cav) if not cav.is_empty else hull
+            h = _keep(h, eps)
+        parts = [g for g in (body, h) if g is not None]
+        if parts:
+            footprints[k] = unary_union(parts)
+        if body is not None and not cav.is_empty:
+            pk = body.intersection(cav)
+            if pk.area > eps:
+                pockets[k] = pk
+        if h is not None:
+            holder[k] = (h, max(zb, layer.z0), min(zt, layer.z1))
+    above = (hull, top_z, zt) if zt > top_z + 1e-9 else None
+    ks = sorted(footprints)
+    layers = (ks[0], ks[-1]) if ks else booked_layers_raw(spec, instance, wall)
+    cutouts = {}
+    n = len(instance.layers)
+    for j in range(layers[0], n):
+        pas = unary_union([footprints[k] for k in ks if k <= j])
+        if pas.is_empty:
+            continue
+        cut = pas.buffer(clr, join_style=2) if clr > 0 else pas
+        if j > layers[1]:
+            # the passage through a sheet above is only cut where it meets no cavity
+            cav = instance.cavity(j)
+            if not cav.is_empty and cut.distance(cav) < 0.5:
+                continue
+        cut = _keep(cut.difference(instance.cavity(j)), eps)
+        if cut is not None:
+            cutouts[j] = cut
+    return Geometry(footprints, pockets, holder, above, cutouts, layers, abs(axis[2]) > 0.99)
+
+
+def _keep(g, eps):
+    from shapely.geometry import MultiPolygon as _MP
+    if g is None or g.is_empty:
+        return None
+    polys = [q for q in getattr(g, "geoms", [g]) if isinstance(q, Polygon) and q.area > eps]
+    if not polys:
+        return None
+    return polys[0] if len(polys) == 1 else _MP(polys)
+
+
+def booked_layers_raw(spec, instance, wall=WALL):
+    """(first, last) layer the unsnapped component and holder cross."""
     z0, z1 = z_extent(spec, wall)
     ks = [l.index for l in instance.layers if min(z1, l.z1) - max(z0, l.z0) > 1e-3]
     if not ks:
@@ -177,30 +275,42 @@ def booked_layers(spec, instance, wall=WALL):
     return (ks[0], ks[-1])
 
 
-def make_fixture(spec, instance, fixture_id, wall=WALL):
+def booked_layers(spec, instance, wall=WALL):
+    """(first, last) layer the fixture occupies: its component and its
+    holder once snapped to the sheet faces."""
+    return geometry(spec, instance, wall).layers
+
+
+def make_fixture(spec, instance, fixture_id, wall=WALL, clearance=None):
     """The holder of ComponentSpec `spec` and the cut-outs it needs in the
     sheets of `instance` (layers in the mold frame)."""
-    d, clr, length, w, dp, (sx, sy, top) = _sizes(spec, wall)
+    d, clr, length, w, dp, _ = _sizes(spec, wall)
+    if clearance is not None:
+        clr = float(clearance)
     axis = _unit(spec.normal)
     p = tuple(float(c) for c in spec.point)
-    holder = S.oriented_box(p, axis, sx, sy, 0.0, top)
+    geo = geometry(spec, instance, wall, clearance)
+    blocks = []
+    for k, (poly, z0, z1) in sorted(geo.holder.items()):
+        for f in S.geometry_faces(poly):
+            blocks.extend(S.solids_of(S.prism(f, z0, z1 - z0)))
+    if geo.above is not None:
+        poly, z0, z1 = geo.above
+        for f in S.geometry_faces(poly):
+            blocks.extend(S.solids_of(S.prism(f, z0, z1 - z0)))
     if d.get("shape") == "round":
         body = S.oriented_cylinder(p, axis, w / 2, -length / 2, length / 2)
         pocket = S.oriented_cylinder(p, axis, w / 2 + clr, -length / 2, length / 2 + clr)
     else:
         body = S.oriented_box(p, axis, w, dp, -length / 2, length / 2)
         pocket = S.oriented_box(p, axis, w + 2 * clr, dp + 2 * clr, -length / 2, length / 2 + clr)
-    shape = S.cut(holder, [pocket])
-    solids = S.solids_of(shape)
-    shape = solids[0] if len(solids) == 1 else S.compound(solids)
-    corners = _box_corners(p, axis, sx, sy, 0.0, top)
-    cutouts = {}
-    hz0, hz1 = min(q[2] for q in corners), max(q[2] for q in corners)
-    for layer in instance.layers:
-        if min(hz1, layer.z1) - max(hz0, layer.z0) <= 1e-3:
-            continue    # touching a slab's face is not crossing it
-        fp = _slab_footprint(corners, layer.z0, layer.z1)
-        if fp is not None and fp.area > instance.eps_area:
-            cutouts[layer.index] = fp
-    return Fixture(fixture_id, spec.id, spec.kind, shape, body, cutouts,
-                   booked_layers(spec, instance, wall), d)
+    holder = S.unify(S.fuse(blocks)) if len(blocks) > 1 else (blocks[0] if blocks else None)
+    if holder is None:
+        shape = S.compound([])
+    else:
+        shape = S.cut(holder, [pocket])
+        solids = [x for x in S.solids_of(shape) if S.volume(x) > 1e-3]
+        shape = solids[0] if len(solids) == 1 else S.compound(solids)
+    fx = Fixture(fixture_id, spec.id, spec.kind, shape, body, geo.cutouts, geo.layers, d)
+    fx.geometry = geo
+    return fx

@@ -205,3 +205,12 @@ def point_distance(shape, point):
     v = BRepBuilderAPI_MakeVertex(gp_Pnt(*(float(x) for x in point))).Vertex()
     d = BRepExtrema_DistShapeShape(v, shape)
     return d.Value() if d.IsDone() else float("inf")
+
+
+def point_inside(shape, point, tolerance=1e-6):
+    """True if the point is inside the solid or on its boundary."""
+    from OCP.BRepClass3d import BRepClass3d_SolidClassifier
+    from OCP.TopAbs import TopAbs_IN, TopAbs_ON
+    from OCP.gp import gp_Pnt
+    c = BRepClass3d_SolidClassifier(shape, gp_Pnt(*(float(x) for x in point)), tolerance)
+    return c.State() in (TopAbs_IN, TopAbs_ON)
