@@ -264,12 +264,18 @@ def _build(args, layered, opts):
     progress = PrintProgress()
     for w in layered.warnings:
         print(f"warning: {w}", file=sys.stderr)
+    high_fidelity = _inserts(args, layered)
+    if high_fidelity:
+        # printed inserts are occupants: made before planning so that the plan places them
+        from .core.fabrication.inserts import insert_occupants
+        for w in insert_occupants(layered, high_fidelity, opts):
+            print(f"note: {w}", file=sys.stderr)
     plan = pipeline.plan(layered.instance, opts, progress)
     res = pipeline.verify(plan)
     if not res.ok:
         raise StackMoldError(f"internal check failed: the plan does not verify at step {res.step}: {res.reason}",
                              "please report this model")
-    mold = pipeline.make_parts(plan, layered, opts, progress, high_fidelity=_inserts(args, layered))
+    mold = pipeline.make_parts(plan, layered, opts, progress, high_fidelity=high_fidelity)
     for w in mold.insert_notes:
         print(f"warning: {w}", file=sys.stderr)
     result = pipeline.write_outputs(mold, plan, opts, args.out, progress,
@@ -287,12 +293,9 @@ def cmd_build(args):
     return _build(args, layered, opts)
 
 
-# What the demo adds to an example so that every kind of output shows: an
-# LED in the figurine's head (a fixture, printed) and a printed insert that
-# reproduces the top of its head smoothly.
-DEMO_EXTRAS = {
-    "figurine": {"component": ["led5:0,0,44:0,0,1"], "insert": ["0:top:20"]},
-}
+# What the demo adds to an example so that every kind of output shows
+# (examples.DEMO_EXTRAS: an LED in the figurine's head, a printed insert).
+from .core.examples import DEMO_EXTRAS  # noqa: E402
 
 
 def cmd_demo(args):

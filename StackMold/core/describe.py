@@ -1,5 +1,6 @@
 """The plan as a numbered list of instructions a mold maker follows."""
 
+from . import occupants as _occupants
 from .fabrication.labels import sheet_label
 from .model import Plan
 
@@ -52,6 +53,8 @@ def step_lines(plan: Plan):
             out.append(f"Cast {vol:.1f} ml{mass} of {s.get('material')} into {', '.join(ids)} ({span}){pot}")
         elif op == "cure":
             out.append(f"Let it cure {_fmt_min(s.get('minutes', 0))} before touching the mold")
+        elif op in _occupants.OPS and _occupants.all_occupants(inst).get(s.get("id")) is not None:
+            out.append(_occupants.describe_step(s, inst))
         elif op in ("insert_component", "insert_fixture"):
             c = comps.get(s.get("id"))
             kind = f" ({c.kind})" if c else ""

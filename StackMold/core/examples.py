@@ -23,6 +23,15 @@ from .errors import InputError
 
 NAMES = ("figurine", "headset", "turtle", "vase")
 
+# What `stackmold demo` adds to an example so that every kind of output
+# shows: an LED looking out of the figurine's face (left half of the head,
+# on the surface, axis along the outward normal: its holder sits in the
+# sheets beside the head, so the head is still poured from the top) and a
+# printed insert that reproduces the top of the left half of its head.
+DEMO_EXTRAS = {
+    "figurine": {"component": ["led5:-5,-5.5902,40.5:-0.66667,-0.74536,0"], "insert": ["0:top:20"]},
+}
+
 
 @dataclass
 class Example:

@@ -197,10 +197,15 @@ def _place(sim, o, index):
                             f"its place ({_area(a)})")
         for pid in st.placed:
             q = st.all[pid]
-            if k in q.footprints:
-                a = q.footprints[k].intersection(fp).area
+            for kk, qfp in q.footprints.items():
+                if kk < k:
+                    continue
+                a = qfp.intersection(fp).area
                 if a > g.eps_area:
-                    return f"{_what(o)} collides with {_what(q)} in layer {k} ({_area(a)})"
+                    if kk == k:
+                        return f"{_what(o)} collides with {_what(q)} in layer {k} ({_area(a)})"
+                    return (f"{_what(o)} cannot be lowered into layer {k}: {_what(q)} is placed over its "
+                            f"place (layer {kk}, {_area(a)}); place the lower one first")
     if not _supported(sim, o):
         return (f"{_what(o)} is not supported: nothing under layer {first} holds it up (no sheet, cured "
                 f"material or placed part below its footprint); rest it on a sheet")
@@ -508,6 +513,10 @@ class Scheduler:
                     out.add(g.els[i].id)
         return out
 
+    def _first(self, oid):
+        o = next((x for x in self.placed if x.id == oid), None)
+        return o.layers[0] if o is not None else 0
+
     def removals(self):
         """remove_* steps for occupants whose pockets are all cured."""
         steps = []
@@ -534,6 +543,8 @@ class Scheduler:
             else:
                 left.append(o)
         self.pending = left
+        # lowest first: nothing placed may stand over the place of the next
+        steps.sort(key=lambda st_: (self._first(st_["id"]), st_["id"]))
         dense = any(float(getattr(self.inst.materials.get(m), "density_g_per_ml", 1.1))
                     > THRESHOLDS["sheet_density"] for m in materials)
         if dense:
@@ -620,3 +631,31 @@ def fixture_occupant(spec, instance, fixture_id, min_inlet=None, clearance=None)
     if geo.above is not None:
         extra["above"] = _wkt(geo.above[0])
     return Occupant(fixture_id, "fixture", dict(geo.footprints), spec.id, extra)
+
+
+# ------------------------------------------------------------ words
+
+def _sheets_words(a, b):
+    from .fabrication.labels import sheet_label
+    return f"sheet {sheet_label(a)}" if a == b else f"sheets {sheet_label(a)}-{sheet_label(b)}"
+
+
+def describe_step(step, instance):
+    """One line for an occupant step, in the mold maker's words."""
+    op, oid = step.get("op"), step.get("id")
+    o = all_occupants(instance).get(oid)
+    if o is None:
+        return f"{op.replace('_', ' ')} {oid}"
+    a, b = o.layers
+    if op in REMOVE_OPS:
+        return f"Lift {_what(o)} out of the stack"
+    if o.kind == "fixture":
+        rest = f"; it rests on {_sheets_words(a - 1, a - 1)}" if a > 0 else ""
+        return (f"Press component {o.component} into printed fixture {o.id} and set the fixture into its "
+                f"cut-outs in {_sheets_words(a, b)}{rest}")
+    if o.kind == "insert":
+        lip = ", its lip on the top sheet" if o.extra.get("above") else ""
+        return f"Set printed insert {o.id} into the compartments of {_sheets_words(a, b)}{lip}"
+    p = o.extra.get("pin", {})
+    return (f"Push pin {o.id} (steel, {p.get('diameter', PIN_DIAMETER):g} x {p.get('length', 0):g} mm) down "
+            f"through the loose pieces of {_sheets_words(a, b)} into the {p.get('anchor', 'base plate')}")

@@ -19,6 +19,140 @@ THICKNESS = 5.0     # mm of printed skin along the normals
 EXTEND = 10.0       # mm further, so the shell meets every sheet it crosses
 
 
+MIN_VOLUME = 1.0    # mm³: smaller pieces of stair step are not worth printing
+FLANGE = 2.0        # mm of lip around an insert at the top of the stack
+FLANGE_T = 1.5      # mm thick, resting on the top sheet
+MIN_PRINT = 1.0     # mm: narrower pieces are not printed
+
+
+def _section_polys(shape, z):
+    from ..occ.section import section
+    try:
+        return list(section(shape, z).polygons)
+    except Exception:
+        return []
+
+
+def footprints_of(shape, instance):
+    """layer -> xy footprint of the solid within the layer's slab (union of
+    its sections near the slab's bottom, middle and top)."""
+    from shapely.ops import unary_union
+    b = S.bbox(shape)
+    out = {}
+    for layer in instance.layers:
+        if min(b[5], layer.z1) - max(b[2], layer.z0) <= 1e-3:
+            continue
+        lo, hi = max(b[2], layer.z0), min(b[5], layer.z1)
+        zs = [lo + 0.02, 0.5 * (lo + hi), hi - 0.02] if hi - lo > 0.05 else [0.5 * (lo + hi)]
+        polys = [p for z in zs for p in _section_polys(shape, z)]
+        g = unary_union(polys).buffer(0) if polys else None
+        if g is not None and g.area > instance.eps_area:
+            out[layer.index] = g
+    return out
+
+
+def make_insert_solids(faces, instance, object_solids, thickness=THICKNESS, extend=EXTEND,
+                       min_inlet=4.0, clearance=0.2, notes=None):
+    """[(solid, footprints, above footprint or None)]: printed inserts for
+    OCP `faces`. Each is a closed solid in the stair steps between the true
+    surface and the sheets, outside the object (`object_solids`) but on the
+    faces it copies; a piece that reaches the top of the stack gets a lip
+    resting on the top sheet, and one that would close its compartment's
+    top gets a pour hole of `min_inlet` (+ clearance). Pieces too small,
+    or with nothing to rest on, are left out and said in `notes`."""
+    from shapely.geometry import Point
+    from shapely.ops import unary_union
+    notes = notes if notes is not None else []
+    if not faces:
+        raise StackMoldError("no faces chosen for the insert", "select the model faces it should copy")
+    shells = []
+    for f in faces:
+        try:
+            shells.append(S.thicken_face(f, thickness + extend))
+        except RuntimeError:
+            raise StackMoldError("a chosen face cannot be thickened into an insert",
+                                 "pick smoother faces, or split the selection") from None
+    body = S.fuse(shells)
+    region = cavity_region(instance)
+    pieces = []
+    # solid by solid: a boolean of a whole compound against the object
+    # silently keeps what lies inside it
+    for sol in S.solids_of(S.common(body, region)):
+        rest = S.cut(sol, list(object_solids)) if object_solids else sol
+        pieces += [q for q in S.solids_of(rest) if S.volume(q) > 1e-6]
+    if not pieces:
+        raise StackMoldError("the insert is empty: the chosen faces lie where no sheet steps are",
+                             "choose sloped or curved faces inside the mold")
+    merged = S.unify(S.fuse(pieces)) if len(pieces) > 1 else pieces[0]
+    n = len(instance.layers)
+    top = instance.layers[-1].z1
+    out, small, loose, trapped = [], 0.0, 0.0, 0.0
+    for sol in S.solids_of(merged):
+        v = S.volume(sol)
+        if v < MIN_VOLUME:
+            small += v
+            continue
+        fps = footprints_of(sol, instance)
+        if not fps:
+            small += v
+            continue
+        if all(fp.buffer(-0.5 * MIN_PRINT).is_empty for fp in fps.values()):
+            small += v        # thinner than a printer makes
+            continue
+        if any(len(q.interiors) for fp in fps.values() for q in getattr(fp, "geoms", [fp])):
+            trapped += v      # a ring around the object: it could not come off
+            continue
+        kt = max(fps)
+        above = None
+        if kt == n - 1 and S.bbox(sol)[5] > top - 1e-3:
+            above = fps[kt].buffer(FLANGE, join_style=2)
+            lip = [q for f in S.geometry_faces(above) for q in S.solids_of(S.prism(f, top, FLANGE_T))]
+            sol = S.unify(S.fuse([sol] + lip))
+        supported = above is not None or any(
+            k > 0 and fp.intersection(instance.sheet(k - 1)).area > instance.eps_area for k, fp in fps.items())
+        if not supported:
+            loose += v
+            continue
+        # a pour hole where the insert closes the top of its compartment
+        upper = instance.layers[kt + 1].elements if kt + 1 < n else []
+        # only where the compartment ends (nothing of its material goes on up)
+        tops = [e.polygon for e in instance.layers[kt].elements
+                if e.polygon.intersection(fps[kt]).area > instance.eps_area and not any(
+                    u.material == e.material and u.polygon.intersection(e.polygon).area > instance.eps_area
+                    for u in upper)]
+        cover = unary_union([fps[kt]] + ([above] if above is not None else []))
+        r = 0.5 * min_inlet
+        for ep in tops:
+            if not ep.difference(cover).buffer(-r).is_empty:
+                continue
+            from shapely.ops import polylabel
+            c = polylabel(ep.buffer(-r) if not ep.buffer(-r).is_empty else ep, tolerance=0.05)
+            rh = r + clearance
+            b = S.bbox(sol)
+            hole = S.cylinder_solid((c.x, c.y, b[2] - 1.0), (0.0, 0.0, 1.0), rh, b[5] - b[2] + 2.0)
+            sol = S.cut(sol, [hole])
+            disc = Point(c.x, c.y).buffer(rh, 64)
+            fps = {k: fp.difference(disc) for k, fp in fps.items()}
+            if above is not None:
+                above = above.difference(disc)
+            notes.append(f"pour hole of {2 * rh:.1f} mm through the insert at x={c.x:.1f}, y={c.y:.1f}: "
+                         f"trim the sprue stub after demolding")
+        sols = [q for q in S.solids_of(sol) if S.volume(q) > 1e-3]
+        sol = sols[0] if len(sols) == 1 else S.unify(S.fuse(sols))
+        fps = {k: fp for k, fp in fps.items() if fp.area > instance.eps_area}
+        out.append((sol, fps, above))
+    if small > 1e-3:
+        notes.append(f"{small:.1f} mm³ of stair steps thinner than a printable insert are left as steps")
+    if trapped > 1e-3:
+        notes.append(f"{trapped:.1f} mm³ of insert would ring the object and could not come off: left out")
+    if loose > 1e-3:
+        notes.append(f"{loose:.1f} mm³ of insert with nothing to rest on (inside the stack) are left out")
+    if not out:
+        raise StackMoldError("the insert has no piece that can be placed: every piece is too small or "
+                             "has nothing to rest on", "choose faces at the top of the model")
+    return out
+
+
 def make_insert(faces, sheets, thickness=THICKNESS, extend=EXTEND, region=None):
     """Solid of the insert for OCP `faces`, minus the sheet solids
     `sheets`; kept inside `region` (a solid, e.g. cavity_region) if given."""
@@ -53,20 +187,26 @@ def cavity_region(instance):
     return S.compound(solids)
 
 
-def make_insert_parts(mold, instance, face_groups, thickness=THICKNESS, extend=EXTEND):
-    """One insert part per face group, numbered after the mold's existing
-    inserts (I01, I02...). The mold is not changed."""
-    # the cavities are exactly where no sheet is: keeping the shell inside
-    # them is subtracting the sheets (and keeps it out of slots and vents)
-    region = cavity_region(instance)
-    start = len(mold.by_kind("insert"))
+def make_insert_parts(mold, instance, face_groups, thickness=THICKNESS, extend=EXTEND, object_solids=None,
+                      min_inlet=4.0, clearance=0.2, notes=None):
+    """Insert parts per face group, numbered after the mold's existing
+    inserts (I01, I02...), with their occupants (`part.extra["occupant"]`).
+    The mold is not changed."""
+    from ..model import Occupant
+    from ..planfile import wkt
+    start = len(mold.by_kind("insert")) if mold is not None else 0
     new = []
-    for i, faces in enumerate(face_groups):
-        shape = make_insert(list(faces), None, thickness, extend, region)
-        n = start + i
-        new.append(MoldPart(L.insert_id(n), "insert", L.insert_label(n), None, None, KIND_COLORS["insert"],
-                            shape, None, {"faces": len(faces), "thickness": thickness, "extend": extend,
-                                          "volume_mm3": S.volume(shape)}))
+    for faces in face_groups:
+        for shape, fps, above in make_insert_solids(list(faces), instance, object_solids or [], thickness, extend,
+                                                    min_inlet, clearance, notes):
+            n = start + len(new)
+            pid = L.insert_id(n)
+            occ = Occupant(pid, "insert", fps, None, {"volume_mm3": round(S.volume(shape), 3)})
+            if above is not None:
+                occ.extra["above"] = wkt(above)
+            new.append(MoldPart(pid, "insert", L.insert_label(n), None, None, KIND_COLORS["insert"],
+                                shape, None, {"faces": len(faces), "thickness": thickness, "extend": extend,
+                                              "volume_mm3": S.volume(shape), "occupant": occ}))
     return new
 
 
@@ -75,6 +215,29 @@ def add_inserts(mold, instance, face_groups, thickness=THICKNESS, extend=EXTEND)
     new = make_insert_parts(mold, instance, face_groups, thickness, extend)
     mold.parts.extend(new)
     return new
+
+
+def insert_occupants(layered, high_fidelity, options=None):
+    """Make the printed inserts of `high_fidelity` [(part index, faces)]
+    before planning, so the plan places them: their occupants join the
+    instance, the parts are kept for make_parts. Returns the notes."""
+    notes = []
+    cache = getattr(layered, "insert_parts", None)
+    if cache is None:
+        cache = {}
+        layered.insert_parts = cache
+    made = 0
+    for part_index, faces in high_fidelity:
+        key = (part_index, tuple(faces))
+        try:
+            parts = _parts_for_faces(None, layered, part_index, faces, options, notes, start=made)
+        except StackMoldError as exc:
+            notes.append(f"no printed insert for part {part_index}: {exc}")
+            continue
+        made += len(parts)
+        cache[key] = parts
+        layered.instance.occupants.extend(p.extra["occupant"] for p in parts)
+    return notes
 
 
 def _face_index(f, n, name):
@@ -94,7 +257,15 @@ def _face_index(f, n, name):
 def inserts_for_faces(mold, layered, part_index, faces, options=None):
     """The insert for faces of input part `part_index` (face indices from 0
     in the part's face order, or 'FaceN' names), in the mold frame.
-    Returns the new parts; the caller adds them to the mold."""
+    Returns the new parts; the caller adds them to the mold. Inserts made
+    before planning (insert_occupants) are handed back as made."""
+    cached = (getattr(layered, "insert_parts", None) or {}).get((part_index, tuple(faces)))
+    if cached is not None:
+        return cached
+    return _parts_for_faces(mold, layered, part_index, faces, options)
+
+
+def _parts_for_faces(mold, layered, part_index, faces, options=None, notes=None, start=None):
     try:
         model = layered.models[part_index]
     except (IndexError, TypeError):
@@ -105,6 +276,15 @@ def inserts_for_faces(mold, layered, part_index, faces, options=None):
         raise StackMoldError(f"part {name} is a mesh: inserts copy exact faces",
                              "load the part as STEP or BREP to make high-fidelity inserts")
     from ..occ.shapes import face_list
+    from ..castability import THRESHOLDS
     all_faces = face_list(model.shape)   # FreeCAD's Face1, Face2, ... order, as the user picked them
     chosen = [all_faces[_face_index(f, len(all_faces), name)] for f in faces]
-    return make_insert_parts(mold, layered.instance, [chosen])
+    objects = [m.shape for m in layered.models if getattr(m, "shape", None) is not None]
+    min_inlet = getattr(options, "min_inlet", THRESHOLDS["min_inlet"])
+    clearance = getattr(options, "print_clearance", THRESHOLDS["print_clearance"])
+
+    class _Start:
+        def by_kind(self, kind):
+            return [None] * (start or 0)
+    return make_insert_parts(mold if start is None else _Start(), layered.instance, [chosen],
+                             object_solids=objects, min_inlet=min_inlet, clearance=clearance, notes=notes)
