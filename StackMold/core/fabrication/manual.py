@@ -8,6 +8,7 @@ amounts to mix for casts, and a checklist. Then the cut list, the
 small-part catalog and the time estimate.
 """
 
+from .. import occupants as _occupants
 from html import escape
 
 from shapely.geometry import box, LineString, Polygon
@@ -66,6 +67,8 @@ class _Stack:
         """Fixtures whose component went in at or before this step."""
         done = {s.get("id") for s in self.plan.steps[:step_index + 1]
                 if s.get("op") in ("insert_component", "insert_fixture")}
+        occ = _occupants.all_occupants(self.inst)
+        done |= {occ[i].component for i in list(done) if i in occ and occ[i].component}
         return [fx for cid, fx in sorted(self.mold.fixtures.items()) if cid in done]
 
     def top_view(self, h, state, highlight, title, fixtures=()):
@@ -248,6 +251,8 @@ def _step_text(stack, st, mold, casts_by_step, fixtures_by_comp):
                            if x.get("material") in inst.materials), default=0)
         paras.append(f"Leave the mold untouched for <b>{_fmt(minutes, 0)} min</b> until the cast is firm.")
         checks = ["cast firm to the touch"]
+    elif op in _occupants.OPS and _occupants.all_occupants(inst).get(s.get("id")) is not None:
+        title, paras, checks = _occupant_text(s, inst)
     elif op in ("insert_component", "insert_fixture"):
         cid = s.get("id")
         fx = fixtures_by_comp.get(cid)
@@ -354,11 +359,38 @@ def manual_html(mold, plan, options, stock_sheets, report, catalog_svg, placemen
     return "\n".join(out) + "\n"
 
 
+def _occupant_text(s, inst):
+    """Title, paragraphs and checks of placing or taking out a fixture,
+    printed insert or pin (castability rules 4 and 5)."""
+    o = _occupants.all_occupants(inst)[s["id"]]
+    line = _occupants.describe_step(s, inst)
+    if s["op"].startswith("remove_"):
+        return f"Take out {o.id}", [_h(line) + "."], [f"{o.id} out"]
+    paras = [_h(line) + "."]
+    if o.kind == "fixture":
+        paras.append("Lower it straight down through the cut-outs until it sits on the sheet below; the "
+                     "component's inner half stands in the empty compartment and is cast in.")
+        checks = [f"{o.component} seated in {o.id}", "wires led out over the top", "nothing in its compartment"]
+        title = f"Place fixture {o.id}"
+    elif o.kind == "insert":
+        paras.append("Put it in now, after the props of these compartments are out and before the cast: it "
+                     "gives the cast its true surface. Pour through its hole; trim the stub after demolding.")
+        checks = [f"{o.id} seated, no gap under its lip"]
+        title = f"Place printed insert {o.id}"
+    else:
+        paras.append("The loose pieces it passes would float up in the cast: push it right down into its "
+                     "anchor, so that the pieces are held.")
+        checks = [f"{o.id} down to its anchor, pieces flat"]
+        title = f"Place pin {o.id}"
+    return title, paras, checks
+
+
 def catalog_svg(mold, width=180.0, real_mm=False):
     """Contours and ids of the parts too small to carry a label, laid out
     in rows (mm), or '' when there are none."""
     small = [p for p in mold.laser_parts() if p.small]
-    if not small:
+    pins = list(getattr(mold, "pins", []) or [])
+    if not small and not pins:
         return ""
     from shapely import affinity
     items = []
@@ -376,4 +408,15 @@ def catalog_svg(mold, width=180.0, real_mm=False):
         items.append(("text", x, y - 4.0, 3.0, p.label))
         x += max(w, 12.0) + 6.0
         row_h = max(row_h, h)
+    # bought steel pins (castability rule 5), drawn to size with their length
+    from shapely.geometry import box as _box
+    for pin in pins:
+        d, ln = float(pin["diameter"]), float(pin["length"])
+        if x > 0 and x + d > width:
+            x, y = 0.0, y - row_h - 8.0
+            row_h = 0.0
+        items.append((_box(x, y, x + d, y + ln), "#d0d0d0", "#000000", 1.0, "part"))
+        items.append(("text", x, y - 4.0, 3.0, f"{pin['id']} steel pin {d:g} x {ln:g} mm"))
+        x += 40.0
+        row_h = max(row_h, ln)
     return drawing_svg(items, stroke=0.2, title="small parts", real_mm=real_mm)

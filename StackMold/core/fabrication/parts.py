@@ -637,6 +637,20 @@ class _Builder:
                     f"crosses layers {fx.layers[0] + 1}-{fx.layers[1] + 1}")
             for k, poly in fx.cutouts.items():
                 self.cutouts[k].append(poly)
+        self._pin_holes()
+
+    def _pin_holes(self):
+        """Each pin of the plan (castability rule 5) is a hole in every
+        sheet piece it crosses and, anchored in the base, in the base plate."""
+        self.pins = list(self.inst.extra.get("pins") or [])
+        self.base_pin_holes = []
+        for pin in self.pins:
+            disc = Point(float(pin["xy"][0]), float(pin["xy"][1])).buffer(0.5 * float(pin["diameter"]), 16)
+            a, b = int(pin["layers"][0]), int(pin["layers"][-1])
+            for k in range(max(a, 0), min(b, len(self.inst.layers) - 1) + 1):
+                self.cutouts[k].append(disc)
+            if pin.get("anchor") == "base plate":
+                self.base_pin_holes.append(disc)
 
     # -- sheets --------------------------------------------------------
     def _sheets(self, parts):
@@ -892,6 +906,8 @@ class _Builder:
             prof = rect.difference(unary_union(lost)) if lost else rect
             if panel == "base" and self.slots:
                 prof = prof.difference(self.slot_geom)
+            if panel == "base" and getattr(self, "base_pin_holes", None):
+                prof = prof.difference(unary_union(self.base_pin_holes))     # pins anchor here
             # on a micrometre grid: a finger cell a rounding error inside the
             # edge would be a hole touching the outline, an invalid face
             prof = _largest(shapely.set_precision(prof, 1e-6))
@@ -968,8 +984,10 @@ class _Builder:
             raise StackMoldError(f"two mold parts would share the id(s) {', '.join(dup)}",
                                  "rename the elements so their ids are unique")
         warnings = list(self.layered.warnings if self.layered else []) + self.warnings
-        return Mold(parts, self.t, self.R, self._casts(), self.vents, self.stack_heights,
+        mold = Mold(parts, self.t, self.R, self._casts(), self.vents, self.stack_heights,
                     self.fixtures, warnings, self.history)
+        mold.pins = getattr(self, "pins", [])      # bought steel pins, for the catalog and manual
+        return mold
 
 
 PINCH = 1e-4     # mm
