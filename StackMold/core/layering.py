@@ -772,7 +772,9 @@ def _inside_model(placed, q):
 
 
 def _ray_parity(q, T):
-    """Point in a closed mesh: odd number of triangle crossings of the ray +z."""
+    """Point in a closed mesh: odd number of triangle crossings of the ray +z
+    (the ray is nudged off the mesh's edges and vertices)."""
+    q = np.asarray(q, dtype=float) + np.array([3.7e-5, 6.1e-5, 0.0])
     a, b, c = T[:, 0, :2] - q[:2], T[:, 1, :2] - q[:2], T[:, 2, :2] - q[:2]
     d1 = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
     d2 = b[:, 0] * c[:, 1] - b[:, 1] * c[:, 0]

@@ -124,7 +124,9 @@ def test_component_off_the_surface_is_refused():
 
 def test_build_with_a_component_and_an_insert(tmp_path):
     out = tmp_path / "mold"
-    r = run("build", "--example", "figurine", "--component", "led5:0,0,44:0,0,1",
+    from StackMold.core.examples import DEMO_EXTRAS
+    led = DEMO_EXTRAS["figurine"]["component"][0]      # on the face, not 4 mm inside the head
+    r = run("build", "--example", "figurine", "--component", led,
             "--insert", "0:top:20", "--out", str(out))
     assert r.returncode == 0, r.stderr
     plan = json.loads((out / "plan.json").read_text())

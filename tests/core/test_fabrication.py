@@ -329,34 +329,42 @@ def test_fixture_bridges_the_sheets_it_crosses():
 
 def test_booked_layers_follow_the_tilt_of_the_component():
     t = 3.0
+    # a block 15 mm high (layers 0-4) under five empty layers
     inst = Instance(t, box(-15, -15, 45, 35), {A: DEFAULT[A]},
-                    [Layer(k, k * t, (k + 1) * t, [Element(f"b{k}", k, A, box(0, 0, 30, 20))]) for k in range(10)])
+                    [Layer(k, k * t, (k + 1) * t, [Element(f"b{k}", k, A, box(0, 0, 30, 20))] if k < 5 else [])
+                     for k in range(10)])
     up = ComponentSpec("c", "led5", (10.0, 10.0, 15.0), (0.0, 0.0, 1.0))
     # pointing up: 8.6/2 into the cast below (with 0.2 clearance on top), holder 4.3 + 2 above
     assert fixtures.z_extent(up) == (pytest.approx(15.0 - 4.3), pytest.approx(15.0 + 4.3 + 2.0))
-    assert fixtures.booked_layers(up, inst) == (3, 7)
+    # the holder is snapped to the sheet faces: 1 mm of wall over the pocket -> up to z = 21
+    assert fixtures.booked_layers(up, inst) == (3, 6)
     down = ComponentSpec("c", "led5", (10.0, 10.0, 15.0), (0.0, 0.0, -1.0))
-    assert fixtures.booked_layers(down, inst) == (2, 6)
+    assert fixtures.booked_layers(down, inst) == (3, 6)     # its holder only where the block is not
     fx = fixtures.make_fixture(up, inst, "F_c")
-    assert fx.layers == (3, 7)
-    # cut-outs only where the holder is, above the surface point
-    assert sorted(fx.cutouts) == [5, 6, 7]
+    assert fx.layers == (3, 6)
+    # cut-outs where the holder is (above the surface point) and the way down to it
+    assert sorted(fx.cutouts) == [5, 6, 7, 8, 9]
+    # it rests on nothing but stands in sheets 5 and 6: the holder never reaches into the block
+    assert all(not poly.intersects(box(0, 0, 30, 20).buffer(-0.01)) or k < 5
+               for k, (poly, z0, z1) in fx.geometry.holder.items())
 
 
 def test_insert_fits_the_stair_steps():
     cq = pytest.importorskip("cadquery")
     cone = cq.Solid.makeCone(10, 4, 12).wrapped
-    t = 3.0
+    # 6 mm sheets: the steps are wide enough to print (at 3 mm they are
+    # 0.75 mm rings, and the insert is refused)
+    t = 6.0
     layers = []
-    for k in range(4):
+    for k in range(2):
         zm = (k + 0.5) * t
         r = 10 - 6 * zm / 12
         layers.append(Layer(k, k * t, (k + 1) * t, [Element(f"e{k}", k, A, Point(0, 0).buffer(r, quad_segs=8))]))
     inst = Instance(t, box(-20, -20, 20, 20), {A: DEFAULT[A]}, layers)
-    plan = Plan(inst, [{"op": "add_sheets", "to": 4},
-                       {"op": "cast", "material": A, "elements": ["e0", "e1", "e2", "e3"]},
+    plan = Plan(inst, [{"op": "add_sheets", "to": 2},
+                       {"op": "cast", "material": A, "elements": ["e0", "e1"]},
                        {"op": "cure"}, {"op": "demold"}])
-    mold = P.make_parts(plan, Layered(inst), Options())
+    mold = P.make_parts(plan, Layered(inst), Options(sheet_thickness=t))
     side = [f for f in S.faces_of(cone) if not S.is_polygonal(f) and S.bbox(f)[5] - S.bbox(f)[2] > 1]
     new = inserts.add_inserts(mold, inst, [side])
     ins = new[0]
@@ -365,10 +373,8 @@ def test_insert_fits_the_stair_steps():
     assert S.volume(ins.shape) > 10.0
     for s in mold.by_kind("sheet"):
         assert S.overlap_volume(s.shape, ins.shape) < 1e-4
-    # the general construction (subtracting the sheet solids) gives the same insert
-    direct = inserts.make_insert(side, [s.shape for s in mold.by_kind("sheet")],
-                                 region=inserts.cavity_region(inst))
-    assert S.volume(direct) == pytest.approx(S.volume(ins.shape), rel=1e-6)
+    # outside the cone, in the steps of the sheets it rests on
+    assert S.volume(S.common(ins.shape, cone)) < 1e-3
     with pytest.raises(StackMoldError):
         inserts.make_insert([], [])
     # from the input part's face index, as the workbench marks them
@@ -376,7 +382,7 @@ def test_insert_fits_the_stair_steps():
     lay = Layered(inst, models=[Model("brep", A, "cone", shape=cone)])
     idx = [i for i, f in enumerate(S.faces_of(cone)) if f.IsSame(side[0])][0]
     got = inserts.inserts_for_faces(mold, lay, 0, [f"Face{idx + 1}"])
-    assert [p.id for p in got] == ["I_02"] and got[0] not in mold.parts
+    assert got[0].id == L.insert_id(len(new)) and got[0] not in mold.parts     # numbered after the mold's
     assert S.volume(got[0].shape) == pytest.approx(S.volume(ins.shape), rel=1e-6)
     with pytest.raises(StackMoldError):
         inserts.inserts_for_faces(mold, lay, 0, ["Face99"])

@@ -99,8 +99,9 @@ def make_insert_solids(faces, instance, object_solids, thickness=THICKNESS, exte
         if all(fp.buffer(-0.5 * MIN_PRINT).is_empty for fp in fps.values()):
             small += v        # thinner than a printer makes
             continue
-        if any(len(q.interiors) for fp in fps.values() for q in getattr(fp, "geoms", [fp])):
-            trapped += v      # a ring around the object: it could not come off
+        if any(instance.cavity(j).intersection(fp).area > instance.eps_area
+               for k, fp in fps.items() for j in range(k + 1, n)):
+            trapped += v      # the object stands over it: it could not be lifted off
             continue
         kt = max(fps)
         above = None
@@ -109,7 +110,7 @@ def make_insert_solids(faces, instance, object_solids, thickness=THICKNESS, exte
             lip = [q for f in S.geometry_faces(above) for q in S.solids_of(S.prism(f, top, FLANGE_T))]
             sol = S.unify(S.fuse([sol] + lip))
         supported = above is not None or any(
-            k > 0 and fp.intersection(instance.sheet(k - 1)).area > instance.eps_area for k, fp in fps.items())
+            k == 0 or fp.intersection(instance.sheet(k - 1)).area > instance.eps_area for k, fp in fps.items())
         if not supported:
             loose += v
             continue
@@ -144,7 +145,7 @@ def make_insert_solids(faces, instance, object_solids, thickness=THICKNESS, exte
     if small > 1e-3:
         notes.append(f"{small:.1f} mm³ of stair steps thinner than a printable insert are left as steps")
     if trapped > 1e-3:
-        notes.append(f"{trapped:.1f} mm³ of insert would ring the object and could not come off: left out")
+        notes.append(f"{trapped:.1f} mm³ of insert lie under the object and could not be lifted off: left out")
     if loose > 1e-3:
         notes.append(f"{loose:.1f} mm³ of insert with nothing to rest on (inside the stack) are left out")
     if not out:
