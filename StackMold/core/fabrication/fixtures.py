@@ -234,6 +234,7 @@ def geometry(spec, instance, wall=WALL, clearance=None):
         if h is not None:
             holder[k] = (h, max(zb, layer.z0), min(zt, layer.z1))
     above = (hull, top_z, zt) if zt > top_z + 1e-9 else None
+    above = _bridge(instance, holder, footprints, above, eps)
     ks = sorted(footprints)
     layers = (ks[0], ks[-1]) if ks else booked_layers_raw(spec, instance, wall)
     cutouts = {}
@@ -252,6 +253,46 @@ def geometry(spec, instance, wall=WALL, clearance=None):
         if cut is not None:
             cutouts[j] = cut
     return Geometry(footprints, pockets, holder, above, cutouts, layers, abs(axis[2]) > 0.99)
+
+
+BRIDGE = 6.0   # mm wide bar from a holder over the cavity to the sheet beside it
+
+
+def _bridge(instance, holder, footprints, above, eps):
+    """A holder whose lowest piece stands over the cavity would fall in:
+    give that piece a bar reaching over the nearest solid of the sheet
+    below (castability.md 4: it must rest on a placed sheet). Returns the
+    (possibly widened) part above the stack."""
+    from shapely.geometry import LineString
+    from shapely.ops import nearest_points
+    n = len(instance.layers)
+    if holder:
+        kb = min(holder)
+        poly, z0, z1 = holder[kb]
+    elif above is not None:
+        kb, (poly, z0, z1) = n, above
+    else:
+        return above
+    if kb == 0:
+        return above                  # on the base plate
+    support = instance.sheet(kb - 1)
+    if poly.intersection(support).area > eps:
+        return above
+    c = poly.centroid
+    target = nearest_points(c, support)[1]
+    dx, dy = target.x - c.x, target.y - c.y
+    d = math.hypot(dx, dy)
+    if d < 1e-9:
+        return above
+    end = (target.x + dx / d * BRIDGE / 2, target.y + dy / d * BRIDGE / 2)
+    bar = LineString([(c.x, c.y), end]).buffer(BRIDGE / 2, cap_style=2, join_style=2)
+    if kb < n:
+        bar = bar.difference(instance.cavity(kb))
+        new = unary_union([poly, bar])
+        holder[kb] = (new, z0, z1)
+        footprints[kb] = unary_union([footprints.get(kb, Polygon()), new])
+        return above
+    return (unary_union([poly, bar]), z0, z1)
 
 
 def _keep(g, eps):
