@@ -25,6 +25,14 @@ FLANGE_T = 1.5      # mm thick, resting on the top sheet
 MIN_PRINT = 1.0     # mm: narrower pieces are not printed
 
 
+LIFT = 0.05         # mm the copied surface sits above the true one under a lip
+
+
+def _largest_solid(shape):
+    sols = [q for q in S.solids_of(shape) if S.volume(q) > 1e-6]
+    return max(sols, key=S.volume) if sols else shape
+
+
 def _section_polys(shape, z):
     from ..occ.section import section
     try:
@@ -109,6 +117,11 @@ def make_insert_solids(faces, instance, object_solids, thickness=THICKNESS, exte
             above = fps[kt].buffer(FLANGE, join_style=2)
             lip = [q for f in S.geometry_faces(above) for q in S.solids_of(S.prism(f, top, FLANGE_T))]
             sol = S.unify(S.fuse([sol] + lip))
+            if object_solids:
+                # the object touching the top sheet's face would meet the lip in a
+                # single point (not a printable solid): lift the copied surface
+                # by LIFT so that it cuts the lip in a small dimple instead
+                sol = _largest_solid(S.cut(sol, [S.translate(o, 0.0, 0.0, LIFT) for o in object_solids]))
         supported = above is not None or any(
             k == 0 or fp.intersection(instance.sheet(k - 1)).area > instance.eps_area for k, fp in fps.items())
         if not supported:

@@ -184,4 +184,23 @@ def write_stl(shape, path, deflection=0.05, angle=0.3):
     w.ASCIIMode = False
     if not w.Write(shape, str(path)):
         raise RuntimeError(f"cannot write STL file {path}")
+    _drop_degenerate(path)
     return os.path.getsize(path)
+
+
+def _drop_degenerate(path):
+    """Remove the zero-area triangles the mesher leaves at surface poles
+    (two corners in one place): the STL is then a closed, manifold shell."""
+    import numpy as np
+    with open(path, "rb") as f:
+        data = f.read()
+    n = int(np.frombuffer(data[80:84], "<u4")[0])
+    rec = np.frombuffer(data[84:84 + 50 * n], dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]))
+    v = rec["v"].astype(float)
+    same = (np.all(v[:, 0] == v[:, 1], axis=1) | np.all(v[:, 1] == v[:, 2], axis=1) |
+            np.all(v[:, 2] == v[:, 0], axis=1))
+    if not same.any():
+        return
+    keep = rec[~same]
+    with open(path, "wb") as f:
+        f.write(data[:80] + np.uint32(len(keep)).tobytes() + keep.tobytes())
