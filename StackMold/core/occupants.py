@@ -172,7 +172,9 @@ def _place(sim, o, index):
     if o.id in st.placed:
         return f"{_what(o)} is already placed (step {st.placed[o.id] + 1})"
     first, last = o.layers
-    if last >= sim.H:
+    # its layers above the stack (last >= H) stand on the top sheet; the
+    # sheets come down around it later, through their cut-outs
+    if first >= sim.H or (o.kind == "pin" and last >= sim.H):
         return (f"{_what(o)} crosses layers {first}..{last} but {sim._sheets_text()}: "
                 f"add sheets up to {last + 1} before placing it")
     pk = pockets(o)

@@ -193,7 +193,9 @@ def _watertight(path):
 
 
 def _inlets(plan, min_inlet):
-    """Per cast: does the open top of its elements hold a disc of min_inlet?"""
+    """Per cast: does the open top of its elements hold a disc of min_inlet,
+    unless it had none to start with (a narrow top is rule 2's business,
+    not the occupants')?"""
     sim = verify.Simulator(plan.instance)
     g = sim.g
     out = []
@@ -203,11 +205,12 @@ def _inlets(plan, min_inlet):
             region = box(0, 0, 0, 0).union(g.polys[top[0]]) if top else box(0, 0, 0, 0)
             for j in top[1:]:
                 region = region.union(g.polys[j])
-            region = region.difference(occupants.sim_cover(sim, sim.H - 1))
             for j in range(len(g.els)):
                 if g.layer[j] >= sim.H and sim.status[j] != "empty":
                     region = region.difference(g.polys[j])
-            out.append(not region.buffer(-0.5 * min_inlet).is_empty)
+            had = not region.buffer(-0.5 * min_inlet).is_empty
+            region = region.difference(occupants.sim_cover(sim, sim.H - 1))
+            out.append(not had or not region.buffer(-0.5 * min_inlet).is_empty)
         assert sim.apply(s, i) is None
     return out
 
