@@ -40,7 +40,9 @@ def replay(plan):
             solid |= liquid
             liquid = set()
         elif op in ("insert_component", "insert_fixture"):
-            comps.add(s.get("id"))
+            # a fixture step names the fixture (an occupant of the plan): show its component
+            occ = {o.id: o.component for o in getattr(plan.instance, "occupants", []) or []}
+            comps.add(occ.get(s.get("id")) or s.get("id"))
         elif op == "demold":
             demolded = True
             H = 0

@@ -234,7 +234,8 @@ def test_fixture_edit_updates_only_its_sheets(doc, fc):
     assert "Touched" in planner.State          # a new component is a planner input
     doc.recompute()
     plan = check_mold(planner, fc)
-    assert any(s["op"] == "insert_component" and s["id"] == led.ComponentId for s in plan.steps)
+    assert any(s["op"] in ("insert_component", "insert_fixture") and s["id"] in (led.ComponentId, "F_" + led.ComponentId)
+               for s in plan.steps)
     first = list(led.Layers)
     assert len(first) == 2 and first[0] <= first[1]
     assert not led.Shape.isNull() and led.Shape.isValid()

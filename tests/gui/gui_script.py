@@ -207,7 +207,8 @@ def main():
     fp.accept()
     check("fixture panel moves it", list(fx.Layers) != first and len(fx.Layers) == 2
           and not fx.Shape.isNull(), (first, list(fx.Layers)))
-    check("fixture planned", any(s.get("op") == "insert_component" for s in json.loads(planner.PlanJson)["steps"]))
+    check("fixture planned", any(s.get("op") in ("insert_component", "insert_fixture")
+                                   for s in json.loads(planner.PlanJson)["steps"]))
     # Undo the edit: the fixture goes back and the mold follows.
     check("edit is one undo step", doc.UndoNames[:1] == ["Edit component"], doc.UndoNames)
     doc.undo()
