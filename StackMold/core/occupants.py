@@ -83,7 +83,10 @@ def pin_occupants(pins, n_layers):
             continue
         disc = Point(x, y).buffer(r, 32)
         fps = {k: disc for k in range(max(a, 0), min(b, n_layers - 1) + 1)}
-        out.append(Occupant(str(p.get("id")), "pin", fps, None, {"pin": p}))
+        extra = {"pin": p}
+        if p.get("bar"):
+            extra["above"] = p["bar"]      # the hold-down bar lies over the top sheet
+        out.append(Occupant(str(p.get("id")), "pin", fps, None, extra))
     return out
 
 
@@ -108,6 +111,7 @@ class _State:
         self.all = all_occupants(sim.g.inst)
         self.by_component = {o.component: o for o in self.all.values() if o.component}
         self.placed = {}          # id -> step index
+        self.placed_H = {}        # id -> sheets in the box when it went in
         self.sim = sim
 
 
@@ -212,6 +216,7 @@ def _place(sim, o, index):
         return (f"{_what(o)} is not supported: nothing under layer {first} holds it up (no sheet, cured "
                 f"material or placed part below its footprint); rest it on a sheet")
     st.placed[o.id] = index
+    st.placed_H[o.id] = sim.H
     return None
 
 
@@ -298,6 +303,9 @@ def sim_sheet(sim, j, lifting):
     st, g = _st(sim), sim.g
     for pid in st.placed:
         o = st.all[pid]
+        if not lifting and o.extra.get("above") and j >= st.placed_H.get(pid, g.n_layers):
+            return (f"sheet {j} cannot be placed: {_what(o)} lies on top of the stack "
+                    f"(placed with {st.placed_H[pid]} sheets); take it out first")
         solid = g.sheet(j).difference(passage(o, j))
         for k, fp in o.footprints.items():
             if k > j:
@@ -399,8 +407,8 @@ def _pinned(sheets, k, piece, pins):
         pt = Point(float(p["xy"][0]), float(p["xy"][1]))
         if not piece.contains(pt):
             continue
-        if a == 0:
-            return True        # into the base plate
+        if a == 0 or p.get("anchor") == "bar":
+            return True        # into the base plate, or hanging from a bar clamped to the frame
         for end in (a, b):
             for q, island in sheets.pieces(end):
                 if not island and q.contains(pt):
@@ -446,10 +454,12 @@ def floating_islands(g, H, listed, pins):
     return out
 
 
-def make_pin(g, k, piece, pin_id, diameter=PIN_DIAMETER, thickness=None):
+def make_pin(g, k, piece, pin_id, diameter=PIN_DIAMETER, thickness=None, H=None):
     """A pin down through island `piece` of sheet k and the sheet pieces
-    under it into a held piece or the base plate, or None when its column
-    meets a cavity before anything holds it."""
+    under it into a held piece or the base plate. When its column meets a
+    cavity first and sheet k is the top of the stack (H = k + 1), the pin
+    hangs from a hold-down bar laid over the top sheet from the pin to the
+    nearest frame edge, clamped there. None when neither works."""
     sheets = _sheets(g)
     r = 0.5 * diameter + PIN_MARGIN
     region = piece.buffer(-r)
@@ -465,7 +475,8 @@ def make_pin(g, k, piece, pin_id, diameter=PIN_DIAMETER, thickness=None):
                 nxt = (cand, island)
                 break
         if nxt is None:
-            return None           # a cavity under it: a pin there would stand in the cast
+            # a cavity under it: a pin there would stand in the cast
+            return _bar_pin(g, k, j + 1, region, pin_id, diameter, thickness, H)
         region = nxt[0]
         if not nxt[1]:
             anchor = j
@@ -478,6 +489,25 @@ def make_pin(g, k, piece, pin_id, diameter=PIN_DIAMETER, thickness=None):
     return {"id": pin_id, "diameter": diameter, "length": round(length, 3),
             "pieces": list(range(first, k + 1)), "layers": [first, k],
             "xy": [round(pt.x, 4), round(pt.y, 4)], "anchor": "base plate" if anchor is None else f"sheet {anchor}"}
+
+
+BAR_WIDTH = 8.0    # mm, hold-down bar over the top sheet
+
+
+def _bar_pin(g, k, first, region, pin_id, diameter, thickness, H):
+    from shapely.geometry import LineString
+    from shapely.ops import nearest_points
+    if H is None or k != H - 1:
+        return None
+    pt = _inner_point(region)
+    edge = nearest_points(pt, g.outline.exterior)[1]
+    bar = LineString([(pt.x, pt.y), (edge.x, edge.y)]).buffer(0.5 * BAR_WIDTH, cap_style=2, join_style=2)
+    bar = bar.union(pt.buffer(0.5 * BAR_WIDTH, 16)).intersection(g.outline)
+    t = float(thickness or g.inst.sheet_thickness)
+    return {"id": pin_id, "diameter": diameter, "length": round((k - first + 1) * t + t, 3),
+            "pieces": list(range(first, k + 1)), "layers": [first, k],
+            "xy": [round(pt.x, 4), round(pt.y, 4)], "anchor": "bar",
+            "bar": shapely.wkt.dumps(bar, rounding_precision=4)}
 
 
 def _inner_point(region):
@@ -556,11 +586,13 @@ class Scheduler:
                 if not floating:
                     break
                 k, piece = floating[0]
-                pin = make_pin(self.g, k, piece, f"pin_{len(self.pins) + 1}")
+                pin = make_pin(self.g, k, piece, f"pin_{len(self.pins) + 1}", H=H)
                 if pin is None:
                     break            # nothing holds it: the verifier names it
                 self.pins.append(pin)
                 steps.append({"op": "insert_pin", "id": pin["id"]})
+                if pin.get("anchor") == "bar":
+                    self.placed += pin_occupants([pin], self.g.n_layers)   # taken out after the cure
         return steps
 
     def after_cure(self, ids):
@@ -659,5 +691,11 @@ def describe_step(step, instance):
         lip = ", its lip on the top sheet" if o.extra.get("above") else ""
         return f"Set printed insert {o.id} into the compartments of {_sheets_words(a, b)}{lip}"
     p = o.extra.get("pin", {})
-    return (f"Push pin {o.id} (steel, {p.get('diameter', PIN_DIAMETER):g} x {p.get('length', 0):g} mm) down "
-            f"through the loose pieces of {_sheets_words(a, b)} into the {p.get('anchor', 'base plate')}")
+    head = f"Push pin {o.id} (steel, {p.get('diameter', PIN_DIAMETER):g} x {p.get('length', 0):g} mm) down " \
+           f"through the loose pieces of {_sheets_words(a, b)}"
+    if p.get("anchor") == "bar":
+        bar = _parse(p.get("bar"))
+        x0, y0, x1, y1 = bar.bounds if not bar.is_empty else (0, 0, 0, 0)
+        return (f"{head}, hanging from a hold-down bar (a {BAR_WIDTH:g} x {max(x1 - x0, y1 - y0):.0f} mm strip of "
+                f"sheet with a hole for the pin) laid on the top sheet out to the frame edge and clamped there")
+    return f"{head} into the {p.get('anchor', 'base plate')}"

@@ -304,3 +304,21 @@ def test_random_molds_with_a_component_keep_inlets_and_never_collide(w, d, h, to
     res = verify.verify(plan)
     assert res.ok, res.describe()
     assert all(_inlets(plan, THRESHOLDS["min_inlet"]))
+
+
+def test_island_over_a_cavity_hangs_from_a_hold_down_bar():
+    # a blind hole from the top: the discs of sheets 2 and 3 stand on the block's layer 1
+    hole = Point(15, 10).buffer(4, 32)
+    layers = [Layer(k, k * T, (k + 1) * T,
+                    [Element(f"b{k}", k, A, box(0, 0, 30, 20) if k < 2 else box(0, 0, 30, 20).difference(hole))])
+              for k in range(4)]
+    inst = Instance(T, box(-15, -15, 45, 35), {A: DEFAULT[A]}, layers)
+    plan = planner.plan(inst, 2.0)
+    pins = inst.extra["pins"]
+    assert len(pins) == 1 and pins[0]["anchor"] == "bar" and pins[0]["layers"] == [2, 3]
+    plan.summary["rules"] = "mold-model/2"
+    assert verify.verify(plan).ok, verify.verify(plan).describe()
+    # the bar lies on the top sheet: it covers what it crosses, and the manual says how to hold it
+    bar = occupants.all_occupants(inst)[pins[0]["id"]]
+    assert bar.extra.get("above")
+    assert "hold-down bar" in occupants.describe_step({"op": "insert_pin", "id": pins[0]["id"]}, inst)
