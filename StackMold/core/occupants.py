@@ -212,6 +212,11 @@ def _place(sim, o, index):
                         return f"{_what(o)} collides with {_what(q)} in layer {k} ({_area(a)})"
                     return (f"{_what(o)} cannot be lowered into layer {k}: {_what(q)} is placed over its "
                             f"place (layer {kk}, {_area(a)}); place the lower one first")
+    for j in range(last + 1, min(sim.H, g.n_layers)):
+        shut = _union(list(o.footprints.values())).difference(g.cavity(j)).area
+        if shut > g.eps_area:
+            return (f"{_what(o)} cannot be lowered into place: sheet {j} above it is already in the box and "
+                    f"covers {_area(shut)} of its way down; place it before adding sheet {j}")
     if not _supported(sim, o):
         return (f"{_what(o)} is not supported: nothing under layer {first} holds it up (no sheet, cured "
                 f"material or placed part below its footprint); rest it on a sheet")
@@ -264,6 +269,8 @@ def _remove(sim, o, index):
 def sim_cover(sim, k):
     """Union of the footprints, in layers >= k, of the placed occupants."""
     st = _st(sim)
+    if not st.placed:
+        return _empty()
     return _union([fp for p in st.placed for kk, fp in st.all[p].footprints.items() if kk >= k] +
                   [_parse(st.all[p].extra.get("above")) for p in st.placed if st.all[p].extra.get("above")])
 
@@ -521,6 +528,28 @@ def _inner_point(region):
 
 # ------------------------------------------------------------ planner
 
+def _place_in(built, start, h0, step, need):
+    """Put `step` into the steps `built[start:]` (which begin with h0
+    sheets) where the stack first has `need` sheets, splitting the
+    add_sheets that passes it. False if the stack never passes `need`."""
+    H = h0
+    for i in range(start, len(built)):
+        s = built[i]
+        op = s.get("op")
+        if op == "add_sheets":
+            to = int(s["to"])
+            if H <= need < to:
+                if H == need:
+                    built.insert(i, step)
+                else:
+                    built[i:i + 1] = [{"op": "add_sheets", "to": need}, step, {"op": "add_sheets", "to": to}]
+                return True
+            H = to
+        elif op == "remove_sheets":
+            H = int(s["to"])
+    return False
+
+
 class Scheduler:
     """When the planner's steps place and take out occupants: each fixture
     and insert right before the first cast that fills its pocket, taken out
@@ -545,10 +574,6 @@ class Scheduler:
                     out.add(g.els[i].id)
         return out
 
-    def _first(self, oid):
-        o = next((x for x in self.placed if x.id == oid), None)
-        return o.layers[0] if o is not None else 0
-
     def removals(self):
         """remove_* steps for occupants whose pockets are all cured."""
         steps = []
@@ -562,21 +587,27 @@ class Scheduler:
         self.placed = keep
         return steps
 
-    def before_cast(self, ids, H, materials):
+    def before_cast(self, ids, H, materials, built=None, start=0, h0=0):
         """Steps to put in right before a cast group of element ids `ids`
-        (H sheets placed)."""
+        (H sheets placed). A fixture or insert goes in as soon as the
+        sheets of its layers are in during the transition `built[start:]`
+        (from h0 sheets): an add_sheets past its top is split around it,
+        so that no sheet above lies over its place yet."""
         steps = []
         ids = set(ids)
-        left = []
+        left, now = [], []
         for o in self.pending:
             if self._pocket_elements(o) & ids:
-                steps.append({"op": f"insert_{o.kind}", "id": o.id})
+                now.append(o)
                 self.placed.append(o)
             else:
                 left.append(o)
         self.pending = left
         # lowest first: nothing placed may stand over the place of the next
-        steps.sort(key=lambda st_: (self._first(st_["id"]), st_["id"]))
+        for o in sorted(now, key=lambda x: (x.layers[0], x.id)):
+            step = {"op": f"insert_{o.kind}", "id": o.id}
+            if built is None or not _place_in(built, start, h0, step, o.layers[1] + 1):
+                steps.append(step)
         dense = any(float(getattr(self.inst.materials.get(m), "density_g_per_ml", 1.1))
                     > THRESHOLDS["sheet_density"] for m in materials)
         if dense:
@@ -652,6 +683,13 @@ def fixture_occupant(spec, instance, fixture_id, min_inlet=None, clearance=None)
         bad = _inlet_left(instance, geo, min_inlet)
         if bad is None:
             break
+    mats = sorted({e.material for k, pk in geo.pockets.items() for e in instance.layers[k].elements
+                   if e.polygon.intersection(pk).area > instance.eps_area})
+    if len(mats) > 1:
+        # cast one after the other: the first cast would need a prop where the component goes
+        raise ParameterError(f"component '{spec.id}' sits across the boundary between {' and '.join(mats)}, "
+                             f"which are cast separately: its fixture cannot go in while the other side is propped",
+                             "move it into one material, clear of the boundary by half its width")
     if bad is not None:
         raise ParameterError(
             f"component '{spec.id}': its holder covers the top of {bad[0]} (layer {bad[1]}), leaving no pour "

@@ -895,12 +895,14 @@ class _Builder:
     def cast_group(self, members, joint):
         rel = self.rel
         self.steps += self.occ.removals()
+        h0, n0 = self.H, len(self.steps)
         self.transition(joint.H, joint.props)
         U = 0
         for ph in members:
             U |= ph.X
         self.book_components(U)
-        self.steps += self.occ.before_cast([rel.ids[i] for i in bits(U)], self.H, [ph.material for ph in members])
+        self.steps += self.occ.before_cast([rel.ids[i] for i in bits(U)], self.H, [ph.material for ph in members],
+                                           self.steps, n0, h0)
         minutes = 0.0
         for ph in members:
             ids = [rel.ids[i] for i in bits(ph.X)]

@@ -603,7 +603,10 @@ class Simulator:
         """Some of element i's top is not covered by material standing above
         the placed sheets (props or cured elements of layers >= H)."""
         g = self.g
-        rest = g.polys[i].difference(_occ.sim_cover(self, g.layer[i]))   # placed fixtures, inserts
+        rest = g.polys[i]
+        cover = _occ.sim_cover(self, g.layer[i])       # placed fixtures, inserts, bars
+        if not cover.is_empty:
+            rest = rest.difference(cover)
         for j in g.near(i):
             if g.layer[j] >= self.H and self.status[j] != EMPTY and g.overlap(i, j) > 0:
                 rest = rest.difference(g.polys[j])

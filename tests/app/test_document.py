@@ -230,7 +230,8 @@ def digests(planner, fc):
 def test_fixture_edit_updates_only_its_sheets(doc, fc):
     planner = fc.make.make_example_mold(doc, "figurine")
     doc.recompute()
-    led = fc.StackMold.add_component(planner, "led5", (0, -6, 16.5), (0, -1, 0))
+    # on the body's front, in the left half (a component across the two halves' seam is refused)
+    led = fc.StackMold.add_component(planner, "led5", (-5, -6, 16.5), (0, -1, 0))
     assert "Touched" in planner.State          # a new component is a planner input
     doc.recompute()
     plan = check_mold(planner, fc)
@@ -241,7 +242,7 @@ def test_fixture_edit_updates_only_its_sheets(doc, fc):
     assert not led.Shape.isNull() and led.Shape.isValid()
     before = digests(planner, fc)
 
-    led.Point = fc.FreeCAD.Vector(0, -6, 22.5)      # two layers up
+    led.Point = fc.FreeCAD.Vector(-5, -6, 22.5)     # two layers up
     assert "Touched" in planner.State
     doc.recompute()
     check_mold(planner, fc)

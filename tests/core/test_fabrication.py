@@ -342,8 +342,8 @@ def test_booked_layers_follow_the_tilt_of_the_component():
     assert fixtures.booked_layers(down, inst) == (3, 6)     # its holder only where the block is not
     fx = fixtures.make_fixture(up, inst, "F_c")
     assert fx.layers == (3, 6)
-    # cut-outs where the holder is (above the surface point) and the way down to it
-    assert sorted(fx.cutouts) == [5, 6, 7, 8, 9]
+    # cut-outs only where the holder is, above the surface point
+    assert sorted(fx.cutouts) == [5, 6]
     # the holder stands in sheets 5 and 6 only: never in the block's cavity
     assert sorted(fx.geometry.holder) == [5, 6]
 
@@ -382,7 +382,10 @@ def test_insert_fits_the_stair_steps():
     idx = [i for i, f in enumerate(S.faces_of(cone)) if f.IsSame(side[0])][0]
     got = inserts.inserts_for_faces(mold, lay, 0, [f"Face{idx + 1}"])
     assert got[0].id == L.insert_id(len(new)) and got[0] not in mold.parts     # numbered after the mold's
-    assert S.volume(got[0].shape) == pytest.approx(S.volume(ins.shape), rel=1e-6)
+    # the same insert, but with a lip on the top sheet (the cone's top is the stack's)
+    # and its copied surface lifted 0.05 mm off the cone under it
+    assert S.volume(got[0].shape) == pytest.approx(S.volume(ins.shape), rel=0.05)
+    assert S.volume(S.common(got[0].shape, cone)) < 1e-3
     with pytest.raises(StackMoldError):
         inserts.inserts_for_faces(mold, lay, 0, ["Face99"])
     with pytest.raises(StackMoldError):

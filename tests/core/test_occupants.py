@@ -64,8 +64,11 @@ def test_fixture_on_a_side_face_sits_in_the_sheets_beside_the_cavity():
     for k, fp in occ.footprints.items():
         # only the component's inner half is in the cavity; the holder is all sheet
         assert fp.intersection(inst.cavity(k)).area == pytest.approx(pk[k].area, abs=1e-6)
-    ok = run(inst, [add(6), {"op": "insert_fixture", "id": "F_led"}] + cast_all(inst))
+    ok = run(inst, [add(4), {"op": "insert_fixture", "id": "F_led"}, add(6)] + cast_all(inst))
     assert ok.ok, ok.describe()
+    # lowered in after the sheets above it, it would have to pass through them
+    late = run(inst, [add(6), {"op": "insert_fixture", "id": "F_led"}])
+    assert not late.ok and "sheet 4 above it is already in the box" in late.reason
 
 
 def test_fixture_colliding_with_a_prop_is_rejected():
@@ -98,7 +101,7 @@ def test_occupant_over_an_empty_cavity_is_not_supported():
 def test_sheet_under_a_fixture_cannot_be_lifted():
     inst = block()
     side_led(inst, 7.5)             # rests on sheet 0
-    res = run(inst, [add(6), {"op": "insert_fixture", "id": "F_led"}, {"op": "remove_sheets", "to": 0}])
+    res = run(inst, [add(4), {"op": "insert_fixture", "id": "F_led"}, add(6), {"op": "remove_sheets", "to": 0}])
     assert not res.ok and "sheet 0 cannot be lifted" in res.reason and "F_led" in res.reason
 
 
@@ -243,11 +246,14 @@ def test_demo_builds_and_verifies(demo):
     assert verify.verify_file(str(out / "plan.json"))[0] == 0
     ops = [s["op"] for s in plan.steps]
     assert ops.count("insert_fixture") == 1 and ops.count("insert_insert") >= 1
-    # every occupant goes in right before the cast that fills its pocket
+    # every occupant goes in during the build-up for the cast that fills its pocket
+    # (only sheets and props go in after it), as soon as its own sheets are in
     for k, s in enumerate(plan.steps):
         if s["op"] in ("insert_fixture", "insert_insert"):
-            nxt = next(x for x in plan.steps[k:] if x["op"] not in occupants.OPS)
+            nxt = next(x for x in plan.steps[k:] if x["op"] not in occupants.OPS + ("add_sheets", "insert_prop"))
             assert nxt["op"] == "cast"
+            o = occupants.all_occupants(plan.instance)[s["id"]]
+            assert verify.replay(plan)[k]["sheets"] == min(o.layers[1] + 1, len(plan.instance.layers))
     manual = (out / "manual" / "index.html").read_text()
     assert "Place fixture F_led5_1" in manual and "Place printed insert I_01" in manual
 

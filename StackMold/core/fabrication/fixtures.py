@@ -239,16 +239,13 @@ def geometry(spec, instance, wall=WALL, clearance=None):
     layers = (ks[0], ks[-1]) if ks else booked_layers_raw(spec, instance, wall)
     cutouts = {}
     n = len(instance.layers)
-    for j in range(layers[0], n):
+    # the plan puts the fixture in before any sheet above it: cut-outs only
+    # in its own layers, each letting through what lies below it
+    for j in range(layers[0], min(layers[1], n - 1) + 1):
         pas = unary_union([footprints[k] for k in ks if k <= j])
         if pas.is_empty:
             continue
         cut = pas.buffer(clr, join_style=2) if clr > 0 else pas
-        if j > layers[1]:
-            # the passage through a sheet above is only cut where it meets no cavity
-            cav = instance.cavity(j)
-            if not cav.is_empty and cut.distance(cav) < 0.5:
-                continue
         cut = _keep(cut.difference(instance.cavity(j)), eps)
         if cut is not None:
             cutouts[j] = cut
