@@ -3,8 +3,9 @@
 
     PYTHONPATH=/usr/lib/freecad-python3/lib .venv/bin/python tests/benchmarks/islands_pins.py [NAME...]
 
-NAME: a built-in example (figurine, headset, turtle, vase) or a path to a
-model file (sliced at 3 mm in resin_black). "floating" counts the pieces
+NAME: a built-in example (figurine, headset, turtle, vase), featuretype100
+(the public featuretype.STEP at 100 mm, 2 mm sheets) or a path to a model
+file (sliced at 3 mm in resin_black). "floating" counts the pieces
 that no sheet above and no pin holds (what a plan without pins leaves).
 """
 
@@ -15,7 +16,27 @@ import time
 from StackMold.core import examples, occupants, pipeline, verify
 
 
+def featuretype100():
+    """featuretype.STEP scaled to 100 mm, cast along its longest side, 2 mm
+    sheets (as in bench_freecad_recompute, without the brush)."""
+    from OCP.gp import gp_Trsf, gp_Pnt
+    from OCP.BRepBuilderAPI import BRepBuilderAPI_Transform
+    from StackMold.core.occ import shapes, solids as S
+    shape = shapes.read_shape("/work/shared/models/featuretype.STEP")
+    b = S.bbox(shape)
+    size = [b[3] - b[0], b[4] - b[1], b[5] - b[2]]
+    tr = gp_Trsf()
+    tr.SetScale(gp_Pnt(0, 0, 0), 100.0 / max(size))
+    shape = BRepBuilderAPI_Transform(shape, tr, True).Shape()
+    axis = [(1, 0, 0), (0, 1, 0), (0, 0, 1)][size.index(max(size))]
+    opts = pipeline.Options(sheet_thickness=2.0, direction=axis).checked()
+    models = pipeline.load_parts([pipeline.PartSpec(shape, "resin_white", "featuretype")], opts)
+    return pipeline.make_instance(models, [], [], opts), opts
+
+
 def layered(name):
+    if name == "featuretype100":
+        return featuretype100()
     if name in examples.NAMES:
         return examples.layered(name), examples.get(name).options
     opts = pipeline.Options(sheet_thickness=3.0).checked()

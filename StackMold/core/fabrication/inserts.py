@@ -28,6 +28,41 @@ MIN_PRINT = 1.0     # mm: narrower pieces are not printed
 LIFT = 0.05         # mm the copied surface sits above the true one under a lip
 
 
+def _fused_groups(pieces):
+    """Pieces fused where their boxes touch (the prisms of two layers meet
+    on a face); apart ones stay as they are."""
+    boxes = [S.bbox(p) for p in pieces]
+    group = list(range(len(pieces)))
+
+    def find(i):
+        while group[i] != i:
+            group[i] = group[group[i]]
+            i = group[i]
+        return i
+    for i in range(len(pieces)):
+        for j in range(i + 1, len(pieces)):
+            a, b = boxes[i], boxes[j]
+            if all(min(a[k + 3], b[k + 3]) - max(a[k], b[k]) > -1e-6 for k in range(3)):
+                group[find(i)] = find(j)
+    out = []
+    for r in sorted({find(i) for i in range(len(pieces))}):
+        members = [pieces[i] for i in range(len(pieces)) if find(i) == r]
+        out.extend(S.solids_of(S.unify(S.fuse(members))) if len(members) > 1 else members)
+    return out
+
+
+def _near(shape, others):
+    """The shapes of `others` whose boxes overlap the shape's (a boolean
+    with the rest changes nothing and costs the most)."""
+    b = S.bbox(shape)
+    out = []
+    for o in others or []:
+        c = S.bbox(o)
+        if c is not None and all(min(b[i + 3], c[i + 3]) - max(b[i], c[i]) > 1e-6 for i in range(3)):
+            out.append(o)
+    return out
+
+
 def _largest_solid(shape):
     sols = [q for q in S.solids_of(shape) if S.volume(q) > 1e-6]
     return max(sols, key=S.volume) if sols else shape
@@ -86,12 +121,13 @@ def make_insert_solids(faces, instance, object_solids, thickness=THICKNESS, exte
     # solid by solid: a boolean of a whole compound against the object
     # silently keeps what lies inside it
     for sol in S.solids_of(S.common(body, region)):
-        rest = S.cut(sol, list(object_solids)) if object_solids else sol
+        near = _near(sol, object_solids)
+        rest = S.cut(sol, near) if near else sol
         pieces += [q for q in S.solids_of(rest) if S.volume(q) > 1e-6]
     if not pieces:
         raise StackMoldError("the insert is empty: the chosen faces lie where no sheet steps are",
                              "choose sloped or curved faces inside the mold")
-    merged = S.unify(S.fuse(pieces)) if len(pieces) > 1 else pieces[0]
+    merged = S.compound(_fused_groups(pieces))
     n = len(instance.layers)
     top = instance.layers[-1].z1
     out, small, loose, trapped = [], 0.0, 0.0, 0.0
@@ -121,7 +157,8 @@ def make_insert_solids(faces, instance, object_solids, thickness=THICKNESS, exte
                 # the object touching the top sheet's face would meet the lip in a
                 # single point (not a printable solid): lift the copied surface
                 # by LIFT so that it cuts the lip in a small dimple instead
-                sol = _largest_solid(S.cut(sol, [S.translate(o, 0.0, 0.0, LIFT) for o in object_solids]))
+                near = _near(sol, [S.translate(o, 0.0, 0.0, LIFT) for o in object_solids])
+                sol = _largest_solid(S.cut(sol, near)) if near else sol
         supported = above is not None or any(
             k == 0 or fp.intersection(instance.sheet(k - 1)).area > instance.eps_area for k, fp in fps.items())
         if not supported:
