@@ -328,3 +328,41 @@ def test_island_over_a_cavity_hangs_from_a_hold_down_bar():
     bar = occupants.all_occupants(inst)[pins[0]["id"]]
     assert bar.extra.get("above")
     assert "hold-down bar" in occupants.describe_step({"op": "insert_pin", "id": pins[0]["id"]}, inst)
+
+
+@settings(max_examples=3, deadline=None, suppress_health_check=list(HealthCheck))
+@given(w=st.floats(18, 28), d=st.floats(16, 24), h=st.floats(9, 15), rise=st.floats(3, 6),
+       zled=st.floats(0.35, 0.65))
+def test_random_exact_molds_with_a_component_and_an_insert(w, d, h, rise, zled):
+    """An exact block with a dome on top: a printed insert copies the dome,
+    an LED looks out of a side. The plan places both; they never collide,
+    every cast keeps its pour opening, the insert is a closed solid
+    outside the object."""
+    cq = pytest.importorskip("cadquery")
+    from StackMold.core import brushes
+    from StackMold.core.fabrication.inserts import insert_occupants
+    from StackMold.core.occ import solids as S
+    r = (min(w, d) / 2 - 1) ** 2 / (2 * rise) + rise / 2          # sphere through the dome's rim
+    dome = cq.Workplane("XY").sphere(r).translate((0, 0, h / 2 + rise - r))
+    body = cq.Workplane("XY").box(w, d, h).union(
+        dome.intersect(cq.Workplane("XY").box(w, d, rise + 1).translate((0, 0, h / 2 + (rise + 1) / 2))))
+    shape = body.translate((0, 0, h / 2)).val().wrapped
+    opts = Options(sheet_thickness=T).checked()
+    spec = ComponentSpec("led", "led5", (w / 2, 0.0, h * zled), (1.0, 0.0, 0.0))
+    try:
+        lay = pipeline.make_instance(pipeline.load_parts([PartSpec(shape, A, "block")], opts), [], [spec], opts)
+    except ParameterError as exc:
+        assert exc.fix
+        return
+    sel, _ = brushes.take(["top", "20"])
+    faces = [int(f) for f in brushes.resolve(sel, lay.models[0])]
+    insert_occupants(lay, [(0, faces)], opts)
+    plan = pipeline.plan(lay.instance, opts)
+    res = verify.verify(plan)
+    assert res.ok, res.describe()
+    assert all(_inlets(plan, THRESHOLDS["min_inlet"]))
+    for parts in lay.insert_parts.values():
+        for p in parts:
+            assert S.is_closed_solid(p.shape)
+            assert S.volume(S.common(p.shape, shape)) < 0.05
+            assert any(s.get("id") == p.id for s in plan.steps)
