@@ -21,6 +21,22 @@ def _vector(text):
     return v
 
 
+def _direction(text):
+    """--direction X,Y,Z, or 'auto' (the advisor's best)."""
+    return "auto" if text.strip().lower() == "auto" else _vector(text)
+
+
+def _thicknesses(text):
+    """--thickness 1.5,3,6 for the advisor: one or more stock thicknesses."""
+    try:
+        out = [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a list of thicknesses in mm (e.g. 1.5,3,6)") from None
+    if not out:
+        raise argparse.ArgumentTypeError("give at least one thickness in mm (e.g. 3)")
+    return out
+
+
 def _bed(text):
     try:
         w, h = (float(x) for x in text.lower().split("x"))
@@ -31,15 +47,20 @@ def _bed(text):
     return (w, h)
 
 
-def _add_model_options(p):
+def _add_model_options(p, advisor=False):
     p.add_argument("inputs", nargs="*", metavar="INPUT",
                    help="FILE:MATERIAL parts (STEP, BREP, IGES, STL, OBJ, PLY, 3MF; later parts override "
-                        "earlier ones where they overlap), or a layered instance .json")
+                        "earlier ones where they overlap)" + ("" if advisor else ", or a layered instance .json"))
     p.add_argument("--example", metavar="NAME", help="use a built-in example instead of files "
                    "(see `stackmold examples`)")
-    p.add_argument("--thickness", type=float, metavar="MM", help="sheet thickness in mm (default 3)")
-    p.add_argument("--direction", type=_vector, metavar="X,Y,Z",
-                   help="cast direction in the model's frame; it becomes the mold's up (default 0,0,1)")
+    if advisor:
+        p.add_argument("--thickness", type=_thicknesses, metavar="MM[,MM...]",
+                       help="stock thicknesses to try in mm, e.g. 1.5,3,6 (default 3)")
+    else:
+        p.add_argument("--thickness", type=float, metavar="MM", help="sheet thickness in mm (default 3)")
+        p.add_argument("--direction", type=_direction, metavar="X,Y,Z|auto",
+                       help="cast direction in the model's frame; it becomes the mold's up (default 0,0,1); "
+                            "'auto' takes the best of `stackmold orient` at this thickness")
     p.add_argument("--offset", type=float, metavar="MM", help="layer phase offset in mm, 0 <= offset < thickness")
     p.add_argument("--margin", type=float, metavar="MM", help="sheet wall around the model in mm (default 10)")
     p.add_argument("--scale", type=float, metavar="F", help="scale meshes by F (STL/PLY/OBJ carry no units)")
@@ -50,8 +71,9 @@ def _add_model_options(p):
                         "'z>40' / 'z<10' (centroid above/below a height; quote them in a shell); "
                         "top:15 / bottom:15 (the top or bottom 15%% of the part's height); "
                         "normal:+z:30 (normal within 30 degrees of +z); "
-                        "near:X,Y,Z:R (within R of a point). Heights and points are in mm in the mold frame: "
-                        "cast direction up, the model's lowest point at z = 0. DEPTH in mm (default 2), "
+                        "near:X,Y,Z:R (within R of a point). Heights and points are in mm in the model's own "
+                        "frame (its +Z up, its lowest point at z = 0), so a selector paints the same faces "
+                        "whatever the cast direction. DEPTH in mm (default 2), "
                         "MODE depth|chord (default depth)")
     p.add_argument("--component", action="append", default=[], metavar="KIND:X,Y,Z:NX,NY,NZ",
                    help="embed a component (led5, switch6, button12, speaker28, box, cylinder) at a point of "
@@ -96,7 +118,7 @@ def _options(args, base=None):
     kw = {}
     for flag, field in _OPTION_MAP.items():
         v = getattr(args, flag, None)
-        if v is not None:
+        if v is not None and not (flag == "direction" and v == "auto"):   # auto: chosen after loading
             kw[field] = v
     for flag in ("repair", "force"):
         if getattr(args, flag, False):
@@ -192,6 +214,30 @@ def _inserts(args, layered):
     return out
 
 
+_ORIENTATION = {}   # what --direction auto chose, for the plan summary
+
+
+def _auto_direction(args, models, brushes, comps, opts):
+    """--direction auto: the advisor's best direction at the given thickness."""
+    if getattr(args, "direction", None) != "auto":
+        return opts
+    from .core import orient
+    adv = orient.advise(models, brushes, comps, opts, jobs=getattr(args, "jobs", None))
+    best = adv.best
+    plus_z = next((e for e in adv.evaluations if e.direction == (0.0, 0.0, 1.0)), None)
+    z_casts = None if plus_z is None else plus_z.casts if plus_z.planned else plus_z.lower_bound
+    d = ",".join(f"{x:+.3f}" for x in best.direction)
+    vs = "" if z_casts is None else f"; +Z needs {'' if plus_z.planned else 'at least '}{z_casts}"
+    print(f"cast direction: auto -> {d}, {best.casts} casts, {best.cures} cures "
+          f"(best of {len(adv.evaluations)} candidates in {adv.seconds:.1f} s{vs})", file=sys.stderr)
+    _ORIENTATION.clear()
+    _ORIENTATION.update(chosen=[round(x, 6) for x in best.direction], casts=best.casts, cures=best.cures,
+                        candidates=len(adv.evaluations), plus_z_casts=z_casts,
+                        plus_z_planned=bool(plus_z and plus_z.planned),
+                        chart_svg=orient.chart_svg(adv))
+    return opts.with_(direction=best.direction, rotation=None)
+
+
 def _layered(args, progress):
     """Inputs -> (model.Layered, Options). Layered instances and plans in
     JSON are planned as they are; files and examples are sliced."""
@@ -211,6 +257,7 @@ def _layered(args, progress):
         opts = _options(args, ex.options)
         models = pipeline.load_parts(ex.parts, opts, progress)
         comps = list(ex.components) + _components(args)
+        opts = _auto_direction(args, models, ex.brushes, comps, opts)
         return pipeline.make_instance(models, ex.brushes, comps, opts, progress), opts
     if not args.inputs:
         raise InputError("no input given", "give FILE:MATERIAL parts, a layered instance .json, or --example NAME")
@@ -227,7 +274,86 @@ def _layered(args, progress):
         lib[mat]  # unknown material -> clear error before any slicing
         specs.append(pipeline.PartSpec(path, mat, name=os.path.splitext(os.path.basename(path))[0]))
     models = pipeline.load_parts(specs, opts, progress)
-    return pipeline.make_instance(models, _brushes(args, len(specs)), _components(args), opts, progress), opts
+    brushes, comps = _brushes(args, len(specs)), _components(args)
+    opts = _auto_direction(args, models, brushes, comps, opts)
+    return pipeline.make_instance(models, brushes, comps, opts, progress), opts
+
+
+def _note_orientation(plan):
+    if _ORIENTATION:
+        plan.summary["orientation"] = {k: v for k, v in _ORIENTATION.items() if k != "chart_svg"}
+
+
+def cmd_orient(args):
+    """Rank candidate cast directions x stock thicknesses by casts, cures and time."""
+    from .core import pipeline, orient
+    from .core.progress import PrintProgress
+    lib = _library(args)
+    thicknesses, args.thickness = args.thickness, None   # a list here; the options take one
+    if args.example:
+        if args.inputs:
+            from .core.errors import InputError
+            raise InputError("give either --example or input files, not both", "drop one of them")
+        from .core import examples
+        ex = examples.get(args.example)
+        opts = _options(args, ex.options)
+        models = pipeline.load_parts(ex.parts, opts)
+        brushes, comps = list(ex.brushes), list(ex.components) + _components(args)
+    else:
+        from .core.errors import InputError
+        if not args.inputs:
+            raise InputError("no input given", "give FILE:MATERIAL parts or --example NAME")
+        opts = _options(args)
+        specs = []
+        for text in args.inputs:
+            path, sep, mat = text.rpartition(":")
+            if not sep or not path or not mat:
+                raise InputError(f"input '{text}' has no material", "write FILE:MATERIAL, e.g. body.step:resin_black")
+            lib[mat]
+            specs.append(pipeline.PartSpec(path, mat, name=os.path.splitext(os.path.basename(path))[0]))
+        models = pipeline.load_parts(specs, opts)
+        brushes, comps = _brushes(args, len(specs)), _components(args)
+    adv = orient.advise(models, brushes, comps, opts, thicknesses=thicknesses, sphere=args.candidates,
+                        jobs=args.jobs, prefer=args.prefer, time_limit=args.time_limit,
+                        progress=PrintProgress() if args.verbose else NULL_PROGRESS())
+    print(orient.table(adv, args.top))
+    b = adv.best
+    print(f"\nbest: --direction {b.direction[0]:.6g},{b.direction[1]:.6g},{b.direction[2]:.6g} "
+          f"--thickness {b.thickness:g}: {b.casts} casts, {b.cures} cures, {b.total_hours:.1f} h to a finished part"
+          f"{'' if b.proven else f' (not proven: lower bound {b.lower_bound})'}; {len(adv.evaluations)} candidates "
+          f"in {adv.seconds:.1f} s on {adv.jobs} process{'es' if adv.jobs > 1 else ''}, {adv.pruned} pruned by "
+          f"their lower bound")
+    if args.json:
+        _write_text(args.json, json.dumps(adv.to_json(), indent=1) + "\n")
+        print(f"candidates written to {args.json}")
+    if args.chart:
+        _write_text(args.chart, orient.chart_svg(adv))
+        print(f"chart written to {args.chart}")
+    return 0
+
+
+def NULL_PROGRESS():
+    from .core.progress import NULL
+    return NULL
+
+
+def _write_text(path, text):
+    """Write a file the user named, whole or not at all."""
+    from .core.errors import InputError
+    if os.path.isdir(path):
+        raise InputError(f"{path} is a folder", "name a file, e.g. orient.json")
+    parent = os.path.dirname(os.path.abspath(path))
+    if not os.path.isdir(parent):
+        raise InputError(f"the folder of {path} does not exist", "create it first, or name a file in an existing folder")
+    tmp = f"{path}.{os.getpid()}.tmp"
+    try:
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except OSError as exc:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise InputError(f"cannot write {path}: {exc.strerror or exc}", "check the folder's permissions") from None
 
 
 def cmd_plan(args):
@@ -240,6 +366,7 @@ def cmd_plan(args):
     for w in layered.warnings:
         print(f"warning: {w}", file=sys.stderr)
     plan = pipeline.plan(layered.instance, opts, progress or NULL)
+    _note_orientation(plan)
     inst = plan.instance
     print(f"{len(inst.layers)} layers of {inst.sheet_thickness:g} mm, "
           f"{sum(len(l.elements) for l in inst.layers)} elements, materials: {', '.join(inst.used_materials())}")
@@ -265,6 +392,7 @@ def _build(args, layered, opts):
     for w in layered.warnings:
         print(f"warning: {w}", file=sys.stderr)
     plan = pipeline.plan(layered.instance, opts, progress)
+    _note_orientation(plan)
     res = pipeline.verify(plan)
     if not res.ok:
         raise StackMoldError(f"internal check failed: the plan does not verify at step {res.step}: {res.reason}",
@@ -348,6 +476,26 @@ def parser():
     sp.add_argument("--json", metavar="FILE", help="write the plan (stackmold-plan/1) to FILE")
     sp.add_argument("-v", "--verbose", action="store_true", help="print progress of each stage")
     sp.set_defaults(func=cmd_plan)
+
+    so = sub.add_parser("orient", help="find the cast direction and sheet thickness with the fewest casts",
+                        description="Slice and plan the parts along candidate cast directions (the 26 directions "
+                                    "of a 3x3x3 grid, the parts' principal axes, the normals of their largest flat "
+                                    "faces, and --candidates more spread over the sphere) for each thickness, and "
+                                    "print them ranked: fewest casts, then cures, then time to a finished part "
+                                    "plus deviation from the model weighted by --prefer. A candidate whose lower "
+                                    "bound is above the best cast count found is not planned. Brush selectors "
+                                    "keep meaning the same faces whatever the direction.")
+    _add_model_options(so, advisor=True)
+    so.add_argument("--candidates", type=int, default=0, metavar="N",
+                    help="N more directions spread evenly over the sphere (default 0)")
+    so.add_argument("--jobs", type=int, metavar="N", help="processes (default: one per core)")
+    so.add_argument("--prefer", choices=["speed", "balanced", "fidelity"], default="balanced",
+                    help="weight of the deviation from the model against time (default balanced)")
+    so.add_argument("--top", type=int, metavar="N", help="print only the N best")
+    so.add_argument("--json", metavar="FILE", help="write every candidate (stackmold-orient/1) to FILE")
+    so.add_argument("--chart", metavar="FILE.svg", help="write the casts-per-direction chart to FILE.svg")
+    so.add_argument("-v", "--verbose", action="store_true", help="print each candidate as it is done")
+    so.set_defaults(func=cmd_orient)
 
     sv = sub.add_parser("verify", help="check a plan by simulating it",
                         description="Simulate a plan JSON step by step under the mold model. Exit 0 if valid "

@@ -8,10 +8,10 @@ part a brush paints, written as text on the command line.
     normal:+z:30     normal within 30 degrees of a direction (+x..-z or X,Y,Z)
     near:X,Y,Z:R     any point of the face within R mm of (X, Y, Z): a patch
 
-Frame: selectors are resolved in the mold frame, where the model is scaled,
-turned so that the cast direction is +Z and moved up so that the lowest
-point of all parts is at z = 0 (x and y are not moved). With the default
-cast direction +Z this is the model's own frame with its base at z = 0.
+Frame: selectors are resolved in the model's own frame (after scaling),
+with heights measured from the lowest point of all parts: they paint the
+same faces whatever cast direction the mold is sliced along, so a direction
+can be chosen (or searched for) after the materials are painted.
 A B-rep face's normal is taken at the middle of its parameter range; a
 mesh triangle's from its winding.
 """
@@ -29,7 +29,7 @@ _NUM = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?"
 _CMP = re.compile(rf"^([xyz])\s*([<>])=?\s*({_NUM})$", re.IGNORECASE)
 _IDX = re.compile(r"^\d+(?:-\d+)?(?:,\d+(?:-\d+)?)*,?$")
 HELP = ("FACES: indices 3,5-9 | z>40 | z<10 | top:15 | bottom:15 | normal:+z:30 | near:X,Y,Z:R "
-        "(mm and degrees, in the mold frame: cast direction up, lowest point at z = 0)")
+        "(mm and degrees, in the model's own frame: its +Z up, heights from its lowest point)")
 
 
 @dataclass(frozen=True)

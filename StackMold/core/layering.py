@@ -373,10 +373,24 @@ def _check_brushes(models, brushes, lib):
                                  f"it has {n} {what}, numbered from 0")
 
 
+def _lowest_z(models):
+    """The lowest z of all parts, in their own frame."""
+    lo = np.inf
+    for m in models:
+        if m.kind == "mesh":
+            lo = min(lo, float(m.mesh.vertices[:, 2].min()))
+        else:
+            from .occ import shapes
+            lo = min(lo, float(shapes.bounds(m.shape)[0][2]))
+    return lo
+
+
 def _resolve_brushes(placed, brushes, base_z):
     """Brushes whose faces are selectors (brushes.Selector: heights, caps,
-    normals, patches) -> brushes with face index lists, resolved in the
-    mold frame with the lowest point of all parts at z = 0."""
+    normals, patches) -> brushes with face index lists, resolved on the
+    parts as given (the model's own frame) with heights from `base_z`.
+    Face indices are the same in every frame, so the result holds for the
+    placed parts too."""
     out, notes = [], []
     for b in brushes:
         if not isinstance(b.faces, selectors.Selector) or b.faces.kind == "index":
@@ -419,7 +433,8 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     t = float(options.sheet_thickness)
     R = mold_rotation(options)
     placed, lo, hi = _place(models, R)
-    brushes, brush_notes = _resolve_brushes(placed, brushes, float(lo[2]))
+    # selectors in the model's own frame: the same faces whatever the cast direction
+    brushes, brush_notes = _resolve_brushes(models, brushes, _lowest_z(models))
     _check_brushes(models, brushes, lib)
     height = float(hi[2] - lo[2])
     if not height > 0:

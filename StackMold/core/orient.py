@@ -1,0 +1,492 @@
+"""The cast-direction and sheet-thickness advisor: which way up, and which
+stock, gives the fewest casts and cures.
+
+The direction a part happens to be modelled in is often many casts worse
+than the best one, so the advisor slices and plans the loaded parts along a
+set of candidate directions (the 26 directions of a 3x3x3 grid, the parts'
+principal axes, the normals of their largest flat faces, and optionally a
+Fibonacci sphere) for each stock thickness, and ranks the results: fewest
+casts, then cures, then the time to a finished part plus a user-weighted
+deviation from the model.
+
+Work is shared out to a process pool; a candidate whose planner lower bound
+is already above the best cast count found so far is not planned at all
+(it cannot win), which is most of them on real models. Parts are loaded and
+checked once; each candidate only rotates and re-slices them. Brush
+selectors are resolved once, in the model's own frame, so `top:30` paints
+the same faces whatever direction is tried.
+
+Plain Python (no FreeCAD); OCP only through the layering of B-rep parts."""
+
+import math
+import multiprocessing as mp
+import os
+import time
+from dataclasses import dataclass, field, asdict, replace
+
+import numpy as np
+
+from .errors import StackMoldError, ParameterError
+from .progress import Cancelled
+from .progress import NULL
+
+FORMAT = "stackmold-orient/1"
+SAME_DIRECTION_DEG = 0.5       # candidates closer than this are one candidate
+FLAT_FACE_SHARE = 0.03         # a flat face counts if it holds this share of the surface area
+FLAT_FACES = 6                 # at most this many flat-face normals (each both ways)
+CUT_SPEED_MM_S = 15.0          # laser cutting speed in 3 mm plywood, a typical figure
+HANDLING_MINUTES = {"cast": 10.0, "add_sheets": 1.0, "remove_sheets": 1.0, "insert_prop": 0.5,
+                    "remove_prop": 0.5}   # bench time per operation, besides curing
+PREFER_WEIGHT_H_PER_MM = {"speed": 0.0, "balanced": 1.0, "fidelity": 24.0}
+
+
+@dataclass
+class Evaluation:
+    """One candidate (direction, thickness) and what its mold costs."""
+    direction: tuple
+    thickness: float
+    sources: tuple = ()           # grid, principal, face, sphere, given
+    casts: int = None
+    cures: int = None
+    sheet_ops: int = None
+    prop_ops: int = None
+    sheets: int = None
+    stack_height_mm: float = None
+    max_deviation_mm: float = None
+    mean_deviation_mm: float = None
+    dissolvable_ml: float = None
+    lower_bound: int = None
+    proven: bool = False
+    pruned: bool = False          # its lower bound was above the best cast count found: not planned
+    laser_minutes: float = None
+    cure_hours: float = None
+    total_hours: float = None
+    seconds: float = 0.0
+    error: str = ""
+
+    @property
+    def planned(self):
+        return self.casts is not None
+
+    def to_json(self):
+        d = asdict(self)
+        d["direction"] = [round(x, 6) for x in self.direction]
+        for k in ("stack_height_mm", "max_deviation_mm", "mean_deviation_mm", "dissolvable_ml",
+                  "laser_minutes", "cure_hours", "total_hours", "seconds"):
+            if d[k] is not None:
+                d[k] = round(d[k], 4)
+        d["sources"] = list(self.sources)
+        return d
+
+
+@dataclass
+class Advice:
+    evaluations: list             # ranked: best first
+    prefer: str = "balanced"
+    seconds: float = 0.0
+    jobs: int = 1
+    pruned: int = 0
+    pareto: list = field(default_factory=list)   # indices into evaluations: casts vs max deviation
+
+    @property
+    def best(self):
+        return self.evaluations[0] if self.evaluations and self.evaluations[0].planned else None
+
+    def to_json(self):
+        return {"format": FORMAT, "prefer": self.prefer, "seconds": round(self.seconds, 3), "jobs": self.jobs,
+                "pruned": self.pruned, "best": self.best.to_json() if self.best else None,
+                "pareto": self.pareto, "candidates": [e.to_json() for e in self.evaluations]}
+
+
+# ------------------------------------------------------------- candidates
+
+def _unit(v):
+    v = np.asarray(v, dtype=float)
+    n = np.linalg.norm(v)
+    return v / n if n > 0 else None
+
+
+def grid_directions():
+    """The 26 directions of a 3x3x3 grid."""
+    return [(i, j, k) for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1) if (i, j, k) != (0, 0, 0)]
+
+
+def fibonacci_sphere(n):
+    """n nearly evenly spread unit vectors."""
+    out = []
+    golden = math.pi * (3.0 - math.sqrt(5.0))
+    for i in range(n):
+        z = 1.0 - 2.0 * (i + 0.5) / n
+        r = math.sqrt(max(0.0, 1.0 - z * z))
+        out.append((r * math.cos(golden * i), r * math.sin(golden * i), z))
+    return out
+
+
+def _surface(models):
+    """All parts' triangles (vertices Nx3, triangles Mx3) in the model frame."""
+    Vs, Fs, n = [], [], 0
+    for m in models:
+        if m.kind == "mesh":
+            V, F = m.mesh.vertices, m.mesh.triangles
+        else:
+            from .occ import shapes
+            V, F, _ = shapes.tessellate(m.shape, tolerance=0.2, angular=0.5)
+        Vs.append(np.asarray(V, float))
+        Fs.append(np.asarray(F, np.int64) + n)
+        n += len(V)
+    if not Vs:
+        return np.zeros((0, 3)), np.zeros((0, 3), np.int64)
+    return np.vstack(Vs), np.vstack(Fs)
+
+
+def model_directions(models):
+    """[(direction, source)]: the principal axes of the surface (both ways)
+    and the normals of its largest flat faces (both ways: a flat face on the
+    base plate or as the open top)."""
+    V, F = _surface(models)
+    if len(F) == 0:
+        return []
+    T = V[F]
+    cross = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+    area = 0.5 * np.linalg.norm(cross, axis=1)
+    ok = area > 0
+    T, cross, area = T[ok], cross[ok], area[ok]
+    out = []
+    c = T.mean(axis=1)
+    mean = (c * area[:, None]).sum(0) / area.sum()
+    d = c - mean
+    cov = (d * area[:, None]).T @ d / area.sum()
+    _, vecs = np.linalg.eigh(cov)
+    for i in range(3):
+        out += [(tuple(vecs[:, i]), "principal"), (tuple(-vecs[:, i]), "principal")]
+    normals = cross / (2.0 * area[:, None])
+    key = np.round(normals, 3)
+    groups, inv = np.unique(key, axis=0, return_inverse=True)
+    sums = np.bincount(inv.ravel(), weights=area)
+    for g in np.argsort(-sums)[:FLAT_FACES]:
+        if sums[g] < FLAT_FACE_SHARE * area.sum():
+            break
+        nrm = _unit(groups[g])
+        if nrm is not None:
+            out += [(tuple(nrm), "face"), (tuple(-nrm), "face")]
+    return out
+
+
+def candidates(models, sphere=0, given=None):
+    """[(unit direction, (sources...))], near-duplicates merged."""
+    raw = [(d, "grid") for d in grid_directions()] + model_directions(models)
+    raw += [(d, "sphere") for d in fibonacci_sphere(sphere)]
+    if given is not None:
+        raw.insert(0, (given, "given"))
+    cos_same = math.cos(math.radians(SAME_DIRECTION_DEG))
+    out = []
+    for d, src in raw:
+        u = _unit(d)
+        if u is None:
+            continue
+        for i, (v, srcs) in enumerate(out):
+            if float(np.dot(u, v)) >= cos_same:
+                if src not in srcs:
+                    out[i] = (v, srcs + (src,))
+                break
+        else:
+            out.append((u, (src,)))
+    return [(tuple(float(x) for x in v), s) for v, s in out]
+
+
+# ------------------------------------------------------------- evaluation
+
+DEVIATION_SAMPLES = 4000      # surface points per candidate; the chosen one is measured on all of them
+
+
+def _figures(ev, layered, plan_, samples=DEVIATION_SAMPLES):
+    from . import preview
+    inst = plan_.instance
+    s = plan_.summary
+    ev.casts, ev.cures = s["casts"], s["cures"]
+    ev.sheet_ops, ev.prop_ops = s["sheet_ops"], s["prop_ops"]
+    ev.lower_bound, ev.proven = s["lower_bound_casts"], bool(s["optimal"])
+    ev.sheets = len(inst.layers)
+    ev.stack_height_mm = ev.sheets * inst.sheet_thickness
+    t = inst.sheet_thickness
+    ev.dissolvable_ml = sum(e.area for e in inst.elements() if inst.is_dissolvable(e.material)) * t / 1000.0
+    # cut length: every sheet's outline and cavity edges, and every prop's outline
+    cut = 0.0
+    for k, layer in enumerate(inst.layers):
+        cut += inst.outline.length + inst.cavity(k).boundary.length
+    els = inst.element_map()
+    cut += sum(els[st["element"]].polygon.length for st in plan_.steps if st["op"] == "insert_prop"
+               and st.get("element") in els)
+    ev.laser_minutes = cut / CUT_SPEED_MM_S / 60.0
+    cure_min = sum(float(st.get("minutes", 0)) for st in plan_.steps if st["op"] == "cure")
+    handling = sum(HANDLING_MINUTES.get(st["op"], 0.0) for st in plan_.steps)
+    ev.cure_hours = cure_min / 60.0
+    ev.total_hours = (cure_min + handling + ev.laser_minutes) / 60.0
+    P = preview.surface_samples(layered)
+    if samples and len(P) > samples:
+        P = P[np.random.default_rng(0).choice(len(P), samples, replace=False)]
+    dv = preview.deviation(layered, points=P)
+    ev.max_deviation_mm, ev.mean_deviation_mm = dv.max_mm, dv.mean_mm
+
+
+def evaluate(models, brushes, components, options, direction, thickness, sources=(), best_casts=None,
+             time_limit=None, samples=DEVIATION_SAMPLES):
+    """One candidate: slice, bound, and plan unless its bound is above
+    `best_casts` (a shared value, or an int, or None)."""
+    from . import pipeline, planner
+    from .relations import Relations
+    t0 = time.perf_counter()
+    ev = Evaluation(tuple(direction), float(thickness), tuple(sources))
+    opts = options.with_(direction=tuple(direction), rotation=None, sheet_thickness=float(thickness))
+    if time_limit is not None:
+        opts = opts.with_(time_limit=float(time_limit))
+    try:
+        layered = pipeline.make_instance(models, brushes, components, opts)
+        inst = layered.instance
+        ev.sheets = len(inst.layers)
+        ev.stack_height_mm = ev.sheets * inst.sheet_thickness
+        rel = Relations(inst)
+        ev.lower_bound = planner.Search(rel, time.perf_counter() + opts.time_limit).lower_bound(0)
+        best = _read(best_casts)
+        if best is not None and ev.lower_bound > best:
+            ev.pruned = True
+        else:
+            plan_ = pipeline.plan(inst, opts)
+            _figures(ev, layered, plan_, samples)
+            _lower(best_casts, ev.casts)
+    except StackMoldError as exc:
+        ev.error = str(exc)
+    ev.seconds = time.perf_counter() - t0
+    return ev
+
+
+def _read(best):
+    if best is None or isinstance(best, int):
+        return best
+    v = best.value
+    return None if v < 0 else v
+
+
+def _lower(best, casts):
+    if best is None or isinstance(best, int):
+        return
+    with best.get_lock():
+        if best.value < 0 or casts < best.value:
+            best.value = casts
+
+
+class _LocalBest:
+    """The best cast count so far in one process (the pool shares an mp.Value
+    with the same two members)."""
+    def __init__(self):
+        self.value = -1
+
+    def get_lock(self):
+        import contextlib
+        return contextlib.nullcontext()
+
+
+# What every candidate shares. The pool's workers are spawned (a fork of a
+# process holding OCCT's threads can deadlock), so they get the parts once,
+# in their initializer, as plain data: meshes as arrays, B-reps as BREP text.
+_JOB = {}
+
+
+def _work(item):
+    i, direction, thickness, sources = item
+    j = _JOB
+    return i, evaluate(j["models"], j["brushes"], j["components"], j["options"], direction, thickness, sources,
+                       j["best"], j["time_limit"])
+
+
+def _portable(models):
+    out = []
+    for m in models:
+        if m.kind == "mesh":
+            out.append(m)
+        else:
+            from .occ import shapes
+            out.append(replace(m, shape=shapes.to_brep_text(m.shape)))
+    return out
+
+
+def _init(best, models, job):
+    for m in models:
+        if m.kind != "mesh" and isinstance(m.shape, str):
+            from .occ import shapes
+            m.shape = shapes.from_brep_text(m.shape)
+    _JOB.update(job, models=models, best=best)
+
+
+def rank_key(ev, prefer="balanced"):
+    w = PREFER_WEIGHT_H_PER_MM[prefer]
+    if not ev.planned:
+        # unplanned last: pruned ones by their bound, failed ones at the very end
+        return (1 if ev.pruned else 2, ev.lower_bound if ev.lower_bound is not None else 1 << 30, 0.0, 0.0)
+    return (0, ev.casts, ev.cures, ev.total_hours + w * (ev.max_deviation_mm or 0.0))
+
+
+def pareto(evals):
+    """Indices of the planned evaluations no other beats on both casts and max deviation."""
+    pts = [(i, e.casts, e.max_deviation_mm) for i, e in enumerate(evals) if e.planned]
+    out = []
+    for i, c, d in pts:
+        if not any((c2 <= c and d2 <= d) and (c2 < c or d2 < d) for _, c2, d2 in pts):
+            out.append(i)
+    return out
+
+
+def resolve_brushes(models, brushes):
+    """Brush selectors resolved once, in the model's own frame (as every
+    slicing resolves them), so the candidates do not resolve them again."""
+    from .layering import _resolve_brushes, _lowest_z
+    return _resolve_brushes(models, brushes, _lowest_z(models))[0]
+
+
+def advise(models, brushes=(), components=(), options=None, thicknesses=None, sphere=0, jobs=None,
+           prefer="balanced", time_limit=None, prune=True, given=None, progress=NULL):
+    """-> Advice: every candidate direction x thickness, ranked.
+
+    `time_limit`: the planner's per candidate (default: the options' own,
+    at most 2 s); `prune=False` plans every candidate (the exhaustive
+    reference the pruning is measured against)."""
+    from .pipeline import Options
+    if prefer not in PREFER_WEIGHT_H_PER_MM:
+        raise ParameterError(f"--prefer '{prefer}' is not one of {', '.join(PREFER_WEIGHT_H_PER_MM)}",
+                             "use speed, balanced or fidelity")
+    options = (options or Options()).checked()
+    thicknesses = [float(t) for t in (thicknesses or [options.sheet_thickness])]
+    for t in thicknesses:
+        options.with_(sheet_thickness=t).checked()
+    models = list(models)
+    brushes = resolve_brushes(models, list(brushes))
+    tl = min(options.time_limit, 2.0) if time_limit is None else float(time_limit)
+    dirs = candidates(models, sphere, given)
+    items = [(i, d, t, s) for i, (t, (d, s)) in enumerate((t, ds) for t in thicknesses for ds in dirs)]
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(items)))
+    t0 = time.perf_counter()
+    progress.stage("orienting", total=len(items))
+    results = [None] * len(items)
+    job = dict(brushes=brushes, components=list(components), options=options, time_limit=tl)
+    _JOB.update(job, models=models)
+    if jobs > 1:
+        ctx = mp.get_context("spawn")
+        best = ctx.Value("i", -1) if prune else None
+        pool = ctx.Pool(jobs, initializer=_init, initargs=(best, _portable(models), job))
+        try:
+            for n, (i, ev) in enumerate(pool.imap_unordered(_work, items), 1):
+                results[i] = ev
+                if progress.report(n, _label(ev)) is False:
+                    raise Cancelled()
+            pool.close()
+        except BaseException:
+            pool.terminate()      # cancel: no worker is left running
+            raise
+        finally:
+            pool.join()
+    else:
+        _JOB["best"] = _LocalBest() if prune else None
+        for n, item in enumerate(items, 1):
+            i, ev = _work(item)
+            results[i] = ev
+            if progress.report(n, _label(ev)) is False:
+                raise Cancelled()
+    ranked = sorted(results, key=lambda e: rank_key(e, prefer))
+    if ranked and ranked[0].planned:
+        # the chosen candidate's deviation on every surface sample, not a subset
+        top = ranked[0]
+        exact = evaluate(models, brushes, list(components), options, top.direction, top.thickness, top.sources,
+                         None, tl, samples=0)
+        if exact.planned and exact.casts == top.casts:
+            exact.seconds += top.seconds
+            ranked[0] = exact
+    adv = Advice(ranked, prefer, time.perf_counter() - t0, jobs, sum(1 for e in ranked if e.pruned))
+    adv.pareto = pareto(ranked)
+    if adv.best is None:
+        errors = sorted({e.error for e in ranked if e.error})
+        raise ParameterError("no candidate cast direction gives a mold" +
+                             (f": {errors[0]}" if errors else ""),
+                             "check the parts, or give a cast direction with --direction")
+    return adv
+
+
+def _label(ev):
+    d = ",".join(f"{x:.2f}" for x in ev.direction)
+    return f"{d} @ {ev.thickness:g} mm: " + (f"{ev.casts} casts" if ev.planned else
+                                             "pruned" if ev.pruned else "no mold")
+
+
+# ------------------------------------------------------------- reporting
+
+def table(adv, limit=None):
+    """The ranked candidates as text."""
+    head = (f"{'#':>3} {'direction':>22} {'mm':>4} {'casts':>5} {'cures':>5} {'props':>5} {'sheets':>6} "
+            f"{'height':>7} {'maxdev':>7} {'wax ml':>7} {'laser min':>9} {'total h':>8}  proven")
+    rows = [head]
+    for i, e in enumerate(adv.evaluations[:limit] if limit else adv.evaluations, 1):
+        d = "(" + ", ".join(f"{x:+.3f}" for x in e.direction) + ")"
+        if e.planned:
+            rows.append(f"{i:>3} {d:>22} {e.thickness:>4g} {e.casts:>5} {e.cures:>5} {e.prop_ops:>5} "
+                        f"{e.sheets:>6} {e.stack_height_mm:>7.1f} {e.max_deviation_mm:>7.2f} "
+                        f"{e.dissolvable_ml:>7.1f} {e.laser_minutes:>9.1f} {e.total_hours:>8.1f}  "
+                        f"{'yes' if e.proven else f'gap {e.casts - e.lower_bound}'}")
+        elif e.pruned:
+            rows.append(f"{i:>3} {d:>22} {e.thickness:>4g} {'>=' + str(e.lower_bound):>5}   (not planned: "
+                        f"its lower bound is above the best)")
+        else:
+            rows.append(f"{i:>3} {d:>22} {e.thickness:>4g}     -   {e.error[:70]}")
+    return "\n".join(rows)
+
+
+def _polar(d, c, R):
+    """Chart position of a direction: the distance from the centre is its
+    angle from +Z (0 at the centre, horizontal on the dashed ring, -Z on the
+    outer ring), the angle is its azimuth."""
+    x, y, z = d
+    r = R * math.acos(max(-1.0, min(1.0, z))) / math.pi
+    az = math.atan2(y, x)
+    return c + r * math.cos(az), c - r * math.sin(az)
+
+
+def chart_svg(adv, size=360):
+    """Casts per direction as a polar chart seen from above (+Z up, the
+    upper hemisphere inside the circle's inner half, the lower outside),
+    each candidate a dot coloured by its cast count: a small SVG for the
+    report, the manual and the workbench."""
+    planned = [e for e in adv.evaluations if e.planned]
+    if not planned:
+        return ""
+    lo = min(e.casts for e in planned)
+    hi = max(e.casts for e in planned)
+    c = size / 2.0
+    R = size * 0.42
+    parts = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{size}" height="{size + 30}" '
+             f'viewBox="0 0 {size} {size + 30}" font-family="sans-serif" font-size="11">',
+             f'<rect width="100%" height="100%" fill="#ffffff"/>',
+             f'<circle cx="{c}" cy="{c}" r="{R}" fill="none" stroke="#999"/>',
+             f'<circle cx="{c}" cy="{c}" r="{R / 2}" fill="none" stroke="#ccc" stroke-dasharray="3,3"/>',
+             f'<text x="{c + 3}" y="{c - R / 2 - 3}" fill="#777">horizontal</text>',
+             f'<text x="{c + 3}" y="{c - 3}" fill="#777">+Z</text>',
+             f'<text x="{c - 40}" y="{c - R - 4}" fill="#777">-Z (outer ring)</text>']
+    best = adv.best
+    for e in adv.evaluations:
+        if e.pruned and e.lower_bound is not None:   # not planned: its bound was already worse
+            px, py = _polar(e.direction, c, R)
+            parts.append(f'<circle cx="{px:.1f}" cy="{py:.1f}" r="6" fill="#eee" stroke="#aaa">'
+                         f'<title>at least {e.lower_bound} casts (not planned)</title></circle>')
+    for e in sorted(planned, key=lambda e: -e.casts):
+        x, y, z = e.direction
+        px, py = _polar(e.direction, c, R)
+        f = 0.0 if hi == lo else (e.casts - lo) / (hi - lo)
+        col = f"#{int(40 + 200 * f):02x}{int(170 - 120 * f):02x}{int(90 - 40 * f):02x}"
+        ring = ' stroke="#000" stroke-width="2"' if e is best else ""
+        parts.append(f'<circle cx="{px:.1f}" cy="{py:.1f}" r="7" fill="{col}"{ring}>'
+                     f'<title>{x:+.2f},{y:+.2f},{z:+.2f} at {e.thickness:g} mm: {e.casts} casts</title></circle>')
+        parts.append(f'<text x="{px:.1f}" y="{py + 3.5:.1f}" text-anchor="middle" font-size="8" '
+                     f'fill="#fff">{e.casts}</text>')
+    parts.append(f'<text x="8" y="{size + 12}">casts per cast direction; grey: not planned (its bound was worse)'
+                 f'</text>')
+    parts.append(f'<text x="8" y="{size + 26}">best, ringed: {best.casts} casts along '
+                 f'{best.direction[0]:+.2f},{best.direction[1]:+.2f},{best.direction[2]:+.2f}</text>')
+    parts.append("</svg>")
+    return "\n".join(parts)
