@@ -34,7 +34,7 @@ from shapely.geometry import MultiPolygon, Polygon, box
 from .fabrication.fixtures import booked_layers
 from . import components as component_library
 from . import brushes as selectors
-from . import meshio, slicer
+from . import castability, meshio, slicer
 from .errors import InputError, MeshError, ParameterError
 from .materials import MaterialLibrary
 from .model import Component, Element, Instance, Layer, Layered
@@ -464,7 +464,15 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
             warnings.append(f"a brush of {b.material} on part '{placed[b.part].name}' paints nothing: no layer's "
                             f"mid-plane crosses its faces (flat faces lie between the planes, or the faces are "
                             f"covered by a later part or brush); pick faces that run across layers")
+    # rule 1 (castability.md): regularise every layer at min_feature before
+    # elements are formed, and report the largest change
+    all_regions, change = _regularise(all_regions, options)
     objects = [_union([g for _, g in regs]) for regs in all_regions]
+    if change is not None and all(o.is_empty for o in objects):
+        raise ParameterError(f"every section of the model is narrower than min_feature {options.min_feature:g} mm: "
+                             f"nothing of it can be cut or cast",
+                             f"thicken the model, or give a smaller feature size (e.g. --min-feature "
+                             f"{options.min_feature / 2:g}) if your laser and material allow it")
     # A tip that ends below its layer's mid-plane leaves that layer empty:
     # such end layers are dropped (the grid moves with them).
     full = [k for k in range(n) if not objects[k].is_empty]
@@ -487,7 +495,14 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
             placed = _move(placed, shift)
             translation = translation + shift
         n = k1 - k0 + 1
-    fills = _dissolvable(objects, options)
+    fills, lips = _dissolvable(objects, options)
+    if lips:
+        # object overhanging an island by less than min_feature would lock
+        # the island piece in: that lip is not cast
+        all_regions, lip_change = _cut_lips(all_regions, lips)
+        objects = [_union([g for _, g in regs]) for regs in all_regions]
+        if lip_change is not None and (change is None or lip_change[0] > change[0]):
+            change = (lip_change[0], lip_change[1] + k0, lip_change[2])   # layers counted before trimming
     warnings += _part_warnings(placed, sections, objects, n, t, options)
 
     # Elements: layer order, then a stable geometric order.
@@ -545,8 +560,61 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
         comp.layers = booked_layers(spec, inst)
         comp_specs.append(spec)
         inst.components.append(comp)
+    reg = None
+    if change is not None and change[0] > 0:
+        mm, k, xy = change
+        k = k - k0 if k >= k0 else k
+        reg = {"max_mm": round(mm, 4), "layer": int(k), "at": tuple(round(v, 4) for v in xy) if xy else None}
+        where = f" at ({xy[0]:.1f}, {xy[1]:.1f})" if xy else ""
+        # changes within the slicing's own chordal tolerance are not news
+        if mm > max(options.chordal_tolerance, 0.05 * options.min_feature):
+            warnings.append(f"parts narrower than min_feature {options.min_feature:g} mm were removed or merged "
+                            f"(regularisation): the object changes by up to {mm:.2f} mm (layer {k}{where}); "
+                            f"thicken the model there, or use a smaller --min-feature if your laser cuts finer")
     return Layered(inst, placed, tuple(map(tuple, R.tolist())), tuple(translation.tolist()),
-                   comp_specs, warnings)
+                   comp_specs, warnings, reg)
+
+
+def _regularise(all_regions, options):
+    """Rule 1 per layer (castability.regularise_layer) -> (regions, the
+    largest change (mm, layer, (x, y)) or None)."""
+    w = float(options.min_feature)
+    if w <= 0:
+        return all_regions, None
+    out, worst = [], None
+    for k, regs in enumerate(all_regions):
+        new, (mm, xy) = castability.regularise_layer(regs, w, options.eps_area, grid=GRID)
+        out.append([(m, slicer.as_multipolygon(g)) for m, g in new])
+        if xy is not None and (worst is None or mm > worst[0]):
+            worst = (mm, k, xy)
+    return out, worst
+
+
+def _cut_lips(all_regions, lips):
+    """Take the lips [(island layer, geometry)] out of every higher layer's
+    regions -> (regions, (mm, layer, (x, y)) or None)."""
+    worst = None
+    out = list(all_regions)
+    for k, lip in lips:
+        for j in range(k + 1, len(out)):
+            regs = out[j]
+            hit = False
+            new = []
+            for m, g in regs:
+                if g.intersects(lip) and _inter(g, lip).area > 0:
+                    g = _diff(g, lip)
+                    hit = True
+                if not g.is_empty:
+                    new.append((m, g))
+            if hit:
+                out[j] = new
+        for piece in lip.geoms:
+            # a lip is a band; its width is about twice its area over its length
+            mm = 2 * piece.area / piece.length if piece.length > 0 else 0.0
+            if worst is None or mm > worst[0]:
+                c = piece.representative_point()
+                worst = (mm, k, (c.x, c.y))
+    return out, worst
 
 
 def _regions(placed, sections, brushes, mesh_secs, zmids, options, used=None):
@@ -616,7 +684,9 @@ def _exact_faces(placed, sections, polys, k, options):
 def _attach_breps(layers, exact, fills, options):
     """Element.brep: the exact face whose polygon is the element's (else a
     face with the element polygon's straight edges, extra['brep_exact'] =
-    False: brushed and dissolvable regions); Layer.cavity_brep: the
+    False: brushed and dissolvable regions, and elements that rule 1's
+    regularisation changed, whose exact face no longer matches);
+    Layer.cavity_brep: the
     compound of the layer's element faces."""
     from .occ import section, shapes
     for layer in layers:
@@ -651,12 +721,15 @@ def _same(p, q, options):
 
 def _dissolvable(objects, options):
     """D_k = island(S_k) ∩ ⋃_{j>k} O_j, grown to the whole island piece where
-    the rest of the piece would be thinner than min_feature."""
+    the rest of the piece would be thinner than min_feature; and the lips:
+    trapped bands narrower than min_feature, which are taken out of the
+    object above instead (-> fills, [(k, lip)])."""
     n = len(objects)
     fills = [MultiPolygon()] * n
+    lips = []
     holed = [k for k in range(n) if any(len(p.interiors) for p in objects[k].geoms)]
     if not holed:
-        return fills
+        return fills, lips
     # Union of the object above each holed layer, accumulated from the top.
     above = {}
     acc = MultiPolygon()
@@ -674,11 +747,21 @@ def _dissolvable(objects, options):
             trapped = _inter(MultiPolygon([piece]), above[k])
             if trapped.area <= options.eps_area:
                 continue
+            if options.min_feature > 0:
+                # under a lip narrower than min_feature the piece is not
+                # trapped: the lip goes (rule 1), the piece stays sheet
+                kept = _clean(castability.opening(trapped, options.min_feature))
+                thin = [p for p in _diff(trapped, kept).geoms if p.area > options.eps_area]
+                if thin:
+                    lips.append((k, _union(thin)))
+                trapped = kept
+                if trapped.area <= options.eps_area:
+                    continue
             rest = _diff(MultiPolygon([piece]), trapped)
             thin = [r for r in rest.geoms if _thin(r, options.min_feature)]
             d.append(_union([trapped] + thin))
         fills[k] = _union(d)
-    return fills
+    return fills, lips
 
 
 def _part_warnings(placed, sections, objects, n, t, options):

@@ -14,7 +14,8 @@ from shapely.ops import unary_union
 
 from .materials import Material
 
-RULES = "mold-model/1"
+RULES = "mold-model/2"          # what the planner claims (castability.md)
+RULES_1 = "mold-model/1"        # plans the verifier still accepts
 FORMAT = "stackmold-plan/1"
 
 # Tolerances of the mold model; one place, overridable per instance.
@@ -140,3 +141,6 @@ class Layered:
     translation: tuple = (0.0, 0.0, 0.0)         # applied after rotation
     components: list = field(default_factory=list)  # ComponentSpec, in the mold frame
     warnings: list = field(default_factory=list)
+    # rule 1: the largest change section regularisation at min_feature made
+    # to the object: {"max_mm", "layer", "at": (x, y)} (mold frame), or None
+    regularisation: Optional[dict] = None

@@ -14,6 +14,7 @@ Every stage takes and returns plain values; none imports FreeCAD.
 from dataclasses import dataclass, field, asdict, replace
 from typing import Optional, Union, Sequence
 
+from .castability import THRESHOLDS
 from .errors import ParameterError
 from .progress import NULL
 
@@ -32,7 +33,15 @@ class Options:
     eps_len: float = 1e-3
     eps_area: float = 1e-3
     chordal_tolerance: float = 0.05    # mm, polygons from exact sections for planning
-    min_feature: float = 0.5           # mm, slivers thinner than this cannot be cut
+    min_feature: float = THRESHOLDS["min_feature"]   # mm, narrower cannot be cut or filled (rule 1)
+    # castability thresholds of mold-model/2 (castability.md; defaults in core.castability)
+    min_batch_ml: float = THRESHOLDS["min_batch_ml"]    # ml, smallest batch worth mixing
+    min_inlet: float = THRESHOLDS["min_inlet"]          # mm, pour opening must hold this disc
+    vent_spacing: float = THRESHOLDS["vent_spacing"]    # mm, covered ceiling within half of it from a vent
+    sheet_density: float = THRESHOLDS["sheet_density"]  # g/ml, island pieces lighter float
+    stock_tolerance: float = THRESHOLDS["stock_tolerance"]  # fraction of the sheet thickness
+    print_clearance: float = THRESHOLDS["print_clearance"]  # mm per side, printed parts in sheets
+    prop_fit: float = THRESHOLDS["prop_fit"]            # mm per side, props slide in
     time_limit: float = 10.0           # s, planner
     seed: int = 0                      # planner tie-breaks; same seed, same plan
     dissolvable: str = "beeswax"       # material cast into trapped island regions
@@ -64,6 +73,13 @@ class Options:
             raise ParameterError(f"time limit {self.time_limit} s is not positive", "give e.g. --time-limit 10")
         if self.margin < 0 or self.kerf < 0 or self.clearance < 0:
             raise ParameterError("margin, kerf and clearance cannot be negative", "use 0 to switch them off")
+        for name in THRESHOLDS:
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not v == v or v < 0:
+                raise ParameterError(f"{name.replace('_', ' ')} {v!r} is not a number >= 0",
+                                     f"give e.g. {THRESHOLDS[name]:g} (the default), or 0 to switch the rule off")
+        if self.sheet_density <= 0:
+            raise ParameterError("sheet density must be positive", "give e.g. 0.6 (g/ml, plywood)")
         return self
 
     def with_(self, **kw):
@@ -128,7 +144,9 @@ def make_instance(models, brushes=(), components=(), options=Options(), progress
 def plan(instance, options=Options(), progress=NULL):
     """-> model.Plan with summary (casts, cures, lower bound, optimal...)."""
     from . import planner
-    return planner.plan(instance, time_limit=options.time_limit, progress=progress, seed=options.seed)
+    return planner.plan(instance, time_limit=options.time_limit, progress=progress, seed=options.seed,
+                        castability={k: getattr(options, k) for k in THRESHOLDS},
+                        vent_diameter=options.vent_diameter, spillage=options.spillage)
 
 
 def verify(plan_):

@@ -240,7 +240,38 @@ def plan_from_json(d, library=DEFAULT):
     summary = d.get("summary", {})
     if not isinstance(summary, dict):
         _fail("summary", "must be an object")
-    return Plan(inst, [dict(s) for s in steps], dict(summary))
+    extra = {key: inst.extra.pop(key) for key in PLAN_KEYS if key in inst.extra}
+    for key in ("sprues", "vents"):
+        if key in extra:
+            _holes(extra[key], key, len(inst.layers), len(steps))
+    return Plan(inst, [dict(s) for s in steps], dict(summary), extra)
+
+
+# Top-level keys that belong to the plan (its steps), not to the instance.
+PLAN_KEYS = ("sprues", "vents")
+
+
+def _holes(items, key, n_layers, n_steps):
+    """Sprues and vents: [{"cast", "xy", "diameter", "layers", ...}]."""
+    if not isinstance(items, list):
+        _fail(key, "must be a list")
+    for i, h in enumerate(items):
+        w = f"{key}[{i}]"
+        if not isinstance(h, dict):
+            _fail(w, "must be an object with cast, xy, diameter and layers")
+        c = h.get("cast")
+        if isinstance(c, bool) or not isinstance(c, int) or not 0 <= c < n_steps:
+            _fail(w, f"'cast' must be the index of a cast step (0..{n_steps - 1})")
+        xy = h.get("xy")
+        if (not isinstance(xy, list) or len(xy) != 2
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in xy)):
+            _fail(w, "'xy' must be [x, y] in mm")
+        _number(h, "diameter", w, positive=True)
+        lay = h.get("layers")
+        if (not isinstance(lay, list) or len(lay) != 2 or not all(isinstance(v, int) and not isinstance(v, bool)
+                                                                 for v in lay)
+                or not 0 <= lay[0] <= lay[1] < max(n_layers, 1) + 1):
+            _fail(w, f"'layers' must be [first, last] within 0..{n_layers}")
 
 
 def _no_constant(name):

@@ -43,6 +43,7 @@ import time
 from . import progress as _progress
 from .model import Plan, RULES
 from .relations import Relations, bits
+from . import castability as _castability
 
 # Down-closed candidate sets per material and state beyond which a state's
 # branches are the heuristic ones (the search then proves nothing by itself).
@@ -202,6 +203,8 @@ class Search:
             if not tops:
                 return None, top - 1
             if not any(rel.open_top(t, S) for t in bits(tops)):
+                return None, top - 1
+            if not rel.pourable(c, tops, S):
                 return None, top - 1
         adj = rel.adj
         nb = 0
@@ -934,7 +937,8 @@ def _write_reserve(rel, T):
     return min(0.15 * T, 0.01 + 8e-5 * rel.n)
 
 
-def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0):
+def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability=None,
+         vent_diameter=3.0, spillage=0.15):
     """-> model.Plan: the fewest-cast buildup found within `time_limit`
     seconds (proven minimal when summary.optimal), never "no plan".
     The clock starts here: building the relations, the search and writing
@@ -944,6 +948,8 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0):
     end = t0 + T
     progress.stage("planning")
     rel = Relations(instance)
+    th = _castability.thresholds(castability)
+    rel.set_castability(th)
     # the search stops early enough for grouping the cures and writing the steps
     deadline = end - _write_reserve(rel, T)
     lb0 = Search(rel, deadline).lower_bound(0)
@@ -1035,5 +1041,8 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0):
     }
     if note:
         summary["note"] = note
+    out = Plan(instance, steps, summary)
+    # mold-model/2: sprues, vents, thresholds and small casts on the plan
+    _castability.annotate(out, th, vent_diameter=vent_diameter, spillage=spillage)
     progress.report(states, "planned")
-    return Plan(instance, steps, summary)
+    return out

@@ -301,6 +301,74 @@ class Relations:
             self._open_cache[key] = r
         return r
 
+    # -- mold-model/2 rule 2 (and 3 under cured cover): see castability.py
+    def set_castability(self, th):
+        """Switch the pour-inlet test on (thresholds of castability.THRESHOLDS)."""
+        self.min_inlet = float(th.get("min_inlet", 0.0) or 0.0)
+        self.vent_reach = 0.5 * float(th.get("vent_spacing", 0.0) or 0.0)
+        self._wide = {}
+        self._pour = {}
+
+    def pourable(self, comp, tops, nonempty):
+        """Can compartment `comp` (its elements `tops` in the top layer) be
+        poured with the cured elements `nonempty` standing above: its open
+        region holds a disc of min_inlet, or a sprue fits; and where cured
+        material covers its top, the air reaches the opening?"""
+        if not getattr(self, "min_inlet", 0.0):
+            return True
+        from . import castability as cb
+        cover = 0
+        for t in bits(tops):
+            cover |= self.above(t, nonempty)
+        if not cover:
+            for t in bits(tops):
+                if self._is_wide(t):
+                    return True
+        key = (comp, cover)
+        r = self._pour.get(key)
+        if r is not None:
+            return r
+        top = unary_union(list(self.polys[bits(tops)]))
+        cov = unary_union(list(self.polys[bits(cover)])) if cover else Polygon()
+        opened = top.difference(cov) if cover else top
+        k_top = self.layer[tops.bit_length() - 1]
+        others = [self.polys[x] for x in self.layer_elems[k_top] if not (comp >> x) & 1]
+        free = self.instance.outline.difference(unary_union(others + ([cov] if cover else [])))
+        r = cb.pour_spot(opened, free, self.min_inlet, not any(self._is_wide(i) for i in bits(comp)))
+        esc = opened
+        if not r:
+            spot = cb.sprue_spot(self._sprue_candidates(comp, tops, cov), self.min_inlet)
+            if spot is not None:
+                r = True
+                esc = esc.union(cb.disc(spot[1], self.min_inlet))
+        if r and cover and self.vent_reach > 0:
+            # cured material over the top cannot be vented: the air has to
+            # reach the opening
+            trapped = top.intersection(cov).difference(esc.buffer(self.vent_reach, quad_segs=16))
+            r = trapped.area <= cb.VENT_AREA_TOL
+        self._pour[key] = r
+        return r
+
+    def _is_wide(self, i):
+        w = self._wide.get(i)
+        if w is None:
+            from . import castability as cb
+            w = self._wide[i] = cb.has_disc(self.polys[i], self.min_inlet)
+        return w
+
+    def _sprue_candidates(self, comp, tops, cov):
+        k_top = self.layer[tops.bit_length() - 1]
+        out = []
+        lows = sorted((i for i in bits(comp & ~tops) if self.layer[i] < k_top),
+                      key=lambda i: (-self.layer[i], -self.area[i]))
+        for i in lows:
+            blocked = [cov] if not cov.is_empty else []
+            for j in range(self.layer[i] + 1, min(k_top + 2, self.n_layers)):
+                blocked += [self.polys[x] for x in self.layer_elems[j]
+                            if not (comp >> x) & 1 or j > k_top]
+            out.append((self.layer[i], self.polys[i], unary_union(blocked) if blocked else Polygon()))
+        return out
+
     def components(self, mask, within=None):
         """Connected components (list of masks) of the elements of `mask`
         under touching/stacked adjacency restricted to `within` (default mask)."""

@@ -20,7 +20,7 @@ from shapely.strtree import STRtree
 from shapely.validation import explain_validity
 
 from .errors import StackMoldError
-from .model import Instance, Plan, RULES
+from .model import Instance, Plan, RULES, RULES_1
 
 EMPTY, PROP, LIQUID, SOLID = "empty", "prop", "liquid", "solid"
 STATUSES = (EMPTY, PROP, LIQUID, SOLID)
@@ -41,6 +41,9 @@ class VerifyResult:
     op: str = ""
     reason: str = ""
     counts: dict = field(default_factory=dict)
+    rules: str = RULES_1              # the rule set the plan was checked under
+    skipped: list = field(default_factory=list)   # mold-model/2 checks not done, and why
+    notes: list = field(default_factory=list)     # legal but worth telling the maker (small batches)
 
     def __bool__(self):
         return self.ok
@@ -49,7 +52,7 @@ class VerifyResult:
         """One sentence for the mold maker (steps counted from 1)."""
         if self.ok:
             c = self.counts
-            return (f"valid under {RULES}: {c.get('casts', 0)} casts, {c.get('cures', 0)} cures, "
+            return (f"valid under {self.rules}: {c.get('casts', 0)} casts, {c.get('cures', 0)} cures, "
                     f"{c.get('sheet_ops', 0)} sheet ops, {c.get('prop_ops', 0)} prop ops "
                     f"in {c.get('steps', 0)} steps")
         if self.step is None:
@@ -697,7 +700,9 @@ def instance_problem(g: _Geometry):
 
 
 def verify(plan: Plan) -> VerifyResult:
-    """Simulate `plan` under mold-model/1."""
+    """Simulate `plan` under mold-model/1, then check castability rules of
+    mold-model/2 (core/castability.py) where the plan claims them or
+    carries their data; `skipped` says which were not checked."""
     steps = list(plan.steps or [])
     counts = count_steps(steps)
 
@@ -716,7 +721,10 @@ def verify(plan: Plan) -> VerifyResult:
         if problem:
             op = s.get("op") if isinstance(s, dict) and isinstance(s.get("op"), str) else "?"
             return fail(i, op, problem)
+    before_cast = {}     # mold-model/2 checks read the state before each cast
     for i, s in enumerate(steps):
+        if s.get("op") == "cast":
+            before_cast[i] = (sim.H, list(sim.status))
         reason = sim.apply(s, i)
         if reason:
             return fail(i, s["op"], reason)
@@ -735,7 +743,12 @@ def verify(plan: Plan) -> VerifyResult:
                 return fail(None, "summary",
                             f"the plan's summary states {key} = {v!r} but its steps give {counts[key]}: "
                             f"the summary was not written from these steps")
-    return VerifyResult(True, None, "", "", counts)
+    from . import castability
+    problem, skipped, notes = castability.check(plan, g, before_cast)
+    rules = RULES if summary.get("rules") == RULES else RULES_1
+    if problem:
+        return VerifyResult(False, problem[0], problem[1], problem[2], counts, rules, skipped, notes)
+    return VerifyResult(True, None, "", "", counts, rules, skipped, notes)
 
 
 def replay(plan: Plan):
@@ -765,9 +778,10 @@ def verify_file(path):
         return 2, (f"{path}: this is a layered instance (no 'steps'), not a plan; "
                    f"plan it first with `stackmold plan {path} --json PLAN`")
     res = verify(obj)
+    tail = "".join(f"\n  not checked: {w}" for w in res.skipped) + "".join(f"\n  note: {w}" for w in res.notes)
     if res.ok:
-        return 0, f"{path}: {res.describe()}"
-    return 1, f"{path}: {res.describe()}"
+        return 0, f"{path}: {res.describe()}{tail}"
+    return 1, f"{path}: {res.describe()}{tail}"
 
 
 def main(argv=None):

@@ -20,3 +20,24 @@ def write_stl(path, V, F):
             a, b, c = V[list(t)]
             n = np.cross(b - a, c - a)
             out.write(np.concatenate([n / np.linalg.norm(n), a, b, c]).astype("<f4").tobytes() + b"\0\0")
+
+
+def tube(r_out, r_in, z0, z1, n=48, cx=0.0, cy=0.0):
+    """(V, F) of a straight tube (annulus r_in..r_out from z0 to z1) with n
+    facets around, wound outward."""
+    a = 2 * np.pi * np.arange(n) / n
+    c, s = np.cos(a), np.sin(a)
+    V = []
+    for r in (r_out, r_in):
+        for z in (z0, z1):
+            V += [[cx + r * ci, cy + r * si, z] for ci, si in zip(c, s)]
+    V = np.array(V, float)
+    ob, ot, ib, it = 0, n, 2 * n, 3 * n
+    F = []
+    for i in range(n):
+        j = (i + 1) % n
+        F += [(ob + i, ob + j, ot + j), (ob + i, ot + j, ot + i)]       # outer wall
+        F += [(ib + i, it + j, ib + j), (ib + i, it + i, it + j)]       # inner wall (faces inward)
+        F += [(ot + i, ot + j, it + j), (ot + i, it + j, it + i)]       # top ring
+        F += [(ob + i, ib + j, ob + j), (ob + i, ib + i, ib + j)]       # bottom ring
+    return V, np.array(F)
