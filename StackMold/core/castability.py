@@ -178,16 +178,25 @@ def regularise_layer(regions, width, eps_area, grid=None):
         return regions, (0.0, None)
     out = [(m, fix(g)) for m, g in sorted(regs.items())]
     out = [(m, g) for m, g in out if not g.is_empty]
-    boundary = _union([g for _, g in out]).boundary
+    # the change, as the deviation measures it: how far the old surface (the
+    # material boundaries) lies from the new one, where pieces changed
+    old_b = _union([g.boundary for _, g in regions])
+    new_b = _union([g.boundary for _, g in out])
     worst, at = 0.0, None
     for piece in changed:
-        d, p = _farthest(piece, boundary if not boundary.is_empty else piece.boundary)
-        if boundary.is_empty:
-            d = math.sqrt(piece.area)
-        if d >= worst:
+        near = old_b.intersection(piece.buffer(1e-4))
+        if near.is_empty:
+            continue
+        near = shapely.segmentize(near, 0.25)
+        if new_b.is_empty:
+            d, p = math.sqrt(piece.area), piece.representative_point()
+        else:
+            d, p = _farthest(near, new_b)
+        if p is not None and d >= worst:
             worst, at = d, p
-    # a vanished piece with nothing left in the layer: its own size
     xy = (float(at.x), float(at.y)) if at is not None else None
+    if xy is None:
+        xy = tuple(changed[0].representative_point().coords[0])
     return out, (worst, xy)
 
 
@@ -380,10 +389,12 @@ class _Cast:
     def free_face(self, comp):
         """The top face of the stack a pour may stand on: the outline less
         what stands at or above the top of sheet H-1 and less the other
-        cavities of layer H-1."""
+        cavities of layer H-1 (props there are flush with the sheet: a pour
+        may stand on them)."""
         ctx = self.ctx
         comp_set = set(comp)
-        others = [x.polygon for x in ctx.inst.layers[self.top].elements if x.id not in comp_set] \
+        others = [x.polygon for x in ctx.inst.layers[self.top].elements
+                  if x.id not in comp_set and self.status.get(x.id) != "prop"] \
             if 0 <= self.top < ctx.n_layers else []
         return ctx.inst.outline.difference(_union(others + [self.cover]))
 

@@ -204,8 +204,6 @@ class Search:
                 return None, top - 1
             if not any(rel.open_top(t, S) for t in bits(tops)):
                 return None, top - 1
-            if not rel.pourable(c, tops, S):
-                return None, top - 1
         adj = rel.adj
         nb = 0
         for x in bits(X):
@@ -260,6 +258,10 @@ class Search:
                 fail = layer[f] if fail is None else min(fail, layer[f])
         if fail is not None:
             return None, fail - 1
+        # mold-model/2 rule 2: a pour inlet (or sprue) for every compartment
+        for c in rel.components(X):
+            if not rel.pourable(c, c & top_mask, S, props):
+                return None, top - 1
         return Phase(material, X, H, props, hmin2), None
 
     def _closed_sets(self, ready, cap):

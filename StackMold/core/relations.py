@@ -309,11 +309,12 @@ class Relations:
         self._wide = {}
         self._pour = {}
 
-    def pourable(self, comp, tops, nonempty):
+    def pourable(self, comp, tops, nonempty, loose=0):
         """Can compartment `comp` (its elements `tops` in the top layer) be
         poured with the cured elements `nonempty` standing above: its open
         region holds a disc of min_inlet, or a sprue fits; and where cured
-        material covers its top, the air reaches the opening?"""
+        material covers its top, the air reaches the opening? `loose`: the
+        props of the cast (their tops are part of the face a pour stands on)."""
         if not getattr(self, "min_inlet", 0.0):
             return True
         from . import castability as cb
@@ -324,15 +325,16 @@ class Relations:
             for t in bits(tops):
                 if self._is_wide(t):
                     return True
-        key = (comp, cover)
+        k_top = self.layer[tops.bit_length() - 1]
+        others_mask = self.layer_mask[k_top] & ~comp & ~loose
+        key = (comp, cover, others_mask)
         r = self._pour.get(key)
         if r is not None:
             return r
         top = unary_union(list(self.polys[bits(tops)]))
         cov = unary_union(list(self.polys[bits(cover)])) if cover else Polygon()
         opened = top.difference(cov) if cover else top
-        k_top = self.layer[tops.bit_length() - 1]
-        others = [self.polys[x] for x in self.layer_elems[k_top] if not (comp >> x) & 1]
+        others = list(self.polys[bits(others_mask)])
         free = self.instance.outline.difference(unary_union(others + ([cov] if cover else [])))
         r = cb.pour_spot(opened, free, self.min_inlet, not any(self._is_wide(i) for i in bits(comp)))
         esc = opened

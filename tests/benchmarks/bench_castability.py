@@ -19,12 +19,15 @@ from StackMold import cli  # noqa: E402
 from StackMold.core import pipeline  # noqa: E402
 from StackMold.core.progress import NULL  # noqa: E402
 
-MODELS = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "models"))
+# the public models: ../shared/models beside the repository, or $STACKMOLD_MODELS
+MODELS = os.environ.get("STACKMOLD_MODELS") or os.path.abspath(
+    os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "models"))
 
 
 def cases():
     from StackMold.core import examples
     out = [(n, ["plan", "--example", n]) for n in examples.NAMES]
+    out.append(("tube 1.5 mm wall", "tube"))
     out.append(("demo(figurine+led5)", ["plan", "--example", "figurine", "--component", "led5:0,0,44:0,0,1"]))
     if os.path.isdir(MODELS):
         out.append(("teapot 2 mat", ["plan", os.path.join(MODELS, "teapot.stl") + ":resin_white", "--repair",
@@ -48,10 +51,22 @@ def thin_elements(inst, width):
     return n
 
 
+def _tube_layered(time_limit):
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "core"))
+    import meshes
+    V, F = meshes.tube(10.0, 8.5, 0.0, 36.0)
+    opts = pipeline.Options(time_limit=time_limit)
+    models = pipeline.load_parts([pipeline.PartSpec((V, F), "resin_black", "tube")], opts)
+    return pipeline.make_instance(models, options=opts), opts
+
+
 def row(name, argv, time_limit):
-    args = cli.parser().parse_args(argv + ["--time-limit", str(time_limit)])
     t0 = time.perf_counter()
-    layered, opts = cli._layered(args, NULL)
+    if argv == "tube":
+        layered, opts = _tube_layered(time_limit)
+    else:
+        args = cli.parser().parse_args(argv + ["--time-limit", str(time_limit)])
+        layered, opts = cli._layered(args, NULL)
     t1 = time.perf_counter()
     plan = pipeline.plan(layered.instance, opts, NULL)
     t2 = time.perf_counter()
