@@ -443,9 +443,16 @@ class _Cast:
         return out
 
 
+# A compartment is a wall (poured over the face of its opening) when no
+# element of it holds a disc of this many times min_inlet: a body wider than
+# that under a narrow opening would have to fill through a slit.
+WALL_FACTOR = 2.0
+
+
 def thin_compartment(ctx, comp, diameter):
-    """No element of the compartment holds a disc of `diameter` (a thin wall)."""
-    return not any(has_disc(ctx.emap[i].polygon, diameter) for i in comp)
+    """No element of the compartment holds a disc of WALL_FACTOR x
+    `diameter`: a wall, however long, not a body."""
+    return not any(has_disc(ctx.emap[i].polygon, WALL_FACTOR * diameter) for i in comp)
 
 
 class _Context:
@@ -577,6 +584,9 @@ def annotate(plan, th, vent_diameter=3.0, spillage=0.15):
     plan.summary["rules"] = RULES_2 if not problems else RULES_1
     plan.summary["castability"] = dict(th)
     plan.summary["sprues"] = len(sprues)
+    reg = (plan.instance.extra or {}).get("regularisation")
+    if isinstance(reg, dict):
+        plan.summary["regularisation_mm"] = reg.get("max_mm")
     if small:
         plan.summary["small_casts"] = small
     if problems:

@@ -571,6 +571,9 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
             warnings.append(f"parts narrower than min_feature {options.min_feature:g} mm were removed or merged "
                             f"(regularisation): the object changes by up to {mm:.2f} mm (layer {k}{where}); "
                             f"thicken the model there, or use a smaller --min-feature if your laser cuts finer")
+    if reg is not None:
+        inst.extra["regularisation"] = dict(reg, at=list(reg["at"]) if reg["at"] else None,
+                                            min_feature=float(options.min_feature))
     return Layered(inst, placed, tuple(map(tuple, R.tolist())), tuple(translation.tolist()),
                    comp_specs, warnings, reg)
 

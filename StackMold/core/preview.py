@@ -35,6 +35,9 @@ class Deviation:
     where: tuple          # (x, y, z) of the largest deviation, mold frame
     mean_mm: float
     samples: int = 0
+    # the part of it rule 1's regularisation at min_feature made (mm), already
+    # in max_mm: the instance's elements are the regularised sections
+    regularisation_mm: float = 0.0
 
 
 def _object_materials(inst):
@@ -131,7 +134,8 @@ def deviation(layered, high_fidelity=(), points=None):
     P = surface_samples(layered, high_fidelity) if points is None else np.asarray(points, float)
     n = len(inst.layers)
     if n == 0 or len(P) == 0:
-        return Deviation(0.0, (0.0, 0.0, 0.0), 0.0, 0)
+        return Deviation(0.0, (0.0, 0.0, 0.0), 0.0, 0,
+                         float((getattr(layered, "regularisation", None) or {}).get("max_mm", 0.0) or 0.0))
     mats = _object_materials(inst)
     regions, steps = [], []
     for layer in inst.layers:
@@ -183,4 +187,6 @@ def deviation(layered, high_fidelity=(), points=None):
         d[both] = np.minimum(d[both], dist(hi[both], P[both]))
     d = np.where(np.isfinite(d), d, 0.0)
     i = int(np.argmax(d))
-    return Deviation(float(d[i]), tuple(float(v) for v in P[i]), float(d.mean()), len(P))
+    reg = getattr(layered, "regularisation", None) or {}
+    return Deviation(float(d[i]), tuple(float(v) for v in P[i]), float(d.mean()), len(P),
+                     float(reg.get("max_mm", 0.0) or 0.0))

@@ -307,6 +307,7 @@ class Relations:
         self.min_inlet = float(th.get("min_inlet", 0.0) or 0.0)
         self.vent_reach = 0.5 * float(th.get("vent_spacing", 0.0) or 0.0)
         self._wide = {}
+        self._body = {}
         self._pour = {}
 
     def pourable(self, comp, tops, nonempty, loose=0):
@@ -336,7 +337,7 @@ class Relations:
         opened = top.difference(cov) if cover else top
         others = list(self.polys[bits(others_mask)])
         free = self.instance.outline.difference(unary_union(others + ([cov] if cover else [])))
-        r = cb.pour_spot(opened, free, self.min_inlet, not any(self._is_wide(i) for i in bits(comp)))
+        r = cb.pour_spot(opened, free, self.min_inlet, not any(self._is_body(i) for i in bits(comp)))
         esc = opened
         if not r:
             spot = cb.sprue_spot(self._sprue_candidates(comp, tops, cov), self.min_inlet)
@@ -356,6 +357,13 @@ class Relations:
         if w is None:
             from . import castability as cb
             w = self._wide[i] = cb.has_disc(self.polys[i], self.min_inlet)
+        return w
+
+    def _is_body(self, i):
+        w = self._body.get(i)
+        if w is None:
+            from . import castability as cb
+            w = self._body[i] = cb.has_disc(self.polys[i], cb.WALL_FACTOR * self.min_inlet)
         return w
 
     def _sprue_candidates(self, comp, tops, cov):

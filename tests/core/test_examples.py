@@ -107,6 +107,13 @@ def test_vase_bound_sees_the_plaster_around_the_wax(sliced):
     # shoulder carries wax and the shell above stands on it: plaster three
     # times, wax once, and the bound knows it before the search
     planner = pytest.importorskip("StackMold.core.planner")
-    plan = planner.plan(sliced["vase"].instance, time_limit=20)
+    from StackMold.core.castability import THRESHOLDS
+    # with a 3.5 mm pour inlet (mold-model/2 rule 2) the bound is reached
+    plan = planner.plan(sliced["vase"].instance, time_limit=20, castability=dict(THRESHOLDS, min_inlet=3.5))
     assert plan.summary["casts"] == 4 == plan.summary["lower_bound_casts"]
     assert [st["material"] for st in plan.steps if st["op"] == "cast"].count("plaster") == 3
+    # at the default 4 mm the wax cannot be poured through the 3.93 mm ring
+    # it opens into at the neck (layer 15): that ring is cast on its own
+    plan = planner.plan(sliced["vase"].instance, time_limit=20)
+    assert plan.summary["casts"] == 5 and plan.summary["lower_bound_casts"] == 4
+    assert plan.summary["rules"] == "mold-model/2"

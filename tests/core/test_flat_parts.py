@@ -41,8 +41,11 @@ def test_mesh_parts_are_flat_with_round_vents(mold):
     vented = [p for p in m.by_kind("sheet") if any(cs for _, cs in p.profile.flat.pieces)]
     assert len(vented) == 2
     for p in vented:
-        (x, y, r), = [c for _, cs in p.profile.flat.pieces for c in cs]
-        assert r == pytest.approx(m.vents[0]["diameter"] / 2)
+        # the block's corners lie over 10 mm (vent_spacing / 2) from the
+        # opening above: a vent for each, all through both sheets
+        circles = [c for _, cs in p.profile.flat.pieces for c in cs]
+        assert len(circles) == len(m.vents) >= 1
+        assert all(r == pytest.approx(m.vents[0]["diameter"] / 2) for x, y, r in circles)
 
 
 def test_flat_solids_are_the_exact_prisms(mold):
@@ -93,5 +96,8 @@ def test_laser_build_from_a_mesh_never_loads_occt(tmp_path):
     got = json.loads(r.stdout.strip().splitlines()[-1])
     assert got == {"rc": 0, "ocp": []}
     svg = (out / "laser" / "sheet_01.svg").read_text()
-    assert svg.count("<circle") == 2          # the vent, a true circle in both sheets it crosses
+    # every vent (rule 3 puts one within 10 mm of every ceiling point) a true
+    # circle in both sheets it crosses
+    vents = json.loads((out / "report.json").read_text())["counts"]["vents"]
+    assert vents >= 1 and svg.count("<circle") == 2 * vents
     assert (out / "laser" / "sheet_01.dxf").is_file() and (out / "manual" / "index.html").is_file()

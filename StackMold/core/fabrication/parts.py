@@ -489,6 +489,9 @@ class _Builder:
     # -- vents ---------------------------------------------------------
     def _vents(self):
         o, inst = self.o, self.inst
+        planned = (self.plan.extra or {}).get("vents")
+        if isinstance(planned, list):
+            return self._planned_vents(planned)     # mold-model/2: the plan places them (rule 3)
         r = o.vent_diameter / 2
         n = len(inst.layers)
         seen = set()
@@ -558,6 +561,28 @@ class _Builder:
                 self.sheet_hole_circles[ref].append((pt.x, pt.y, r))
             else:
                 self.prop_vents.setdefault(ref, []).append((pt.x, pt.y))
+
+    def _planned_vents(self, planned):
+        """The plan's vents (castability rule 3): a pipe through every sheet
+        and prop above its ceiling, and through props left standing on top."""
+        casts = {}
+        for st in self.history:
+            if st.step.get("op") == "cast":
+                casts[st.index] = len(casts) + 1
+        n = len(self.inst.layers)
+        for v in planned:
+            st = self.history[v["cast"]] if 0 <= v.get("cast", -1) < len(self.history) else None
+            e = self.emap.get(v.get("element"))
+            if st is None or e is None or st.index not in casts:
+                continue
+            pt = Point(float(v["xy"][0]), float(v["xy"][1]))
+            r = float(v.get("diameter", self.o.vent_diameter)) / 2
+            self._vent_pipe(casts[st.index], e, pt, st.h_before, set(st.step.get("elements", [])), st.before, r)
+            for j in range(max(st.h_before, e.layer + 1), n):
+                hit = next((x for x in self.inst.layers[j].elements if x.polygon.contains(pt)), None)
+                if hit is None or st.before.get(hit.id) != "prop":
+                    break
+                self.prop_vents.setdefault(hit.id, []).append((pt.x, pt.y))
 
     # -- bracket slots -------------------------------------------------
     def _slots(self):
