@@ -62,6 +62,26 @@ def _add_model_options(p):
     p.add_argument("--force", action="store_true", help="accept more than 2000 sheets")
     p.add_argument("--dissolvable", metavar="MATERIAL",
                    help="material for trapped regions that cannot be cut from a sheet (default beeswax)")
+    _add_castability_options(p)
+
+
+# mold-model/2 thresholds (castability.md): flag -> (metavar, help); fields in _OPTION_MAP
+_CASTABILITY_FLAGS = {
+    "min_feature": ("MM", "narrower parts cannot be cut or filled: sections are regularised at it (default 1)"),
+    "min_batch": ("ML", "smallest batch worth mixing; smaller casts are reported (default 1)"),
+    "min_inlet": ("MM", "every pour opening holds a disc this wide, or gets a sprue (default 4)"),
+    "vent_spacing": ("MM", "no covered ceiling point farther than half this from a vent (default 20)"),
+    "sheet_density": ("G/ML", "density of the sheet stock, for island pieces that float (default 0.6)"),
+    "stock_tolerance": ("F", "thickness tolerance of the stock as a fraction (default 0.05)"),
+    "print_clearance": ("MM", "clearance per side for printed parts in the sheets (default 0.2)"),
+    "prop_fit": ("MM", "clearance per side for props in their compartments (default 0.05)"),
+}
+
+
+def _add_castability_options(p):
+    g = p.add_argument_group("castability (mold-model/2)")
+    for flag, spec in _CASTABILITY_FLAGS.items():
+        g.add_argument("--" + flag.replace("_", "-"), type=float, metavar=spec[0], help=spec[1])
 
 
 def _add_build_options(p):
@@ -87,6 +107,9 @@ _OPTION_MAP = {  # CLI flag -> Options field
     "scale": "scale", "time_limit": "time_limit", "materials": "materials_file", "kerf": "kerf", "bed": "bed",
     "spacing": "part_spacing", "grid": "grid_spacing", "grid_mode": "grid_mode", "vent": "vent_diameter",
     "preset": "laser_preset", "dissolvable": "dissolvable",
+    "min_feature": "min_feature", "min_batch": "min_batch_ml", "min_inlet": "min_inlet",
+    "vent_spacing": "vent_spacing", "sheet_density": "sheet_density", "stock_tolerance": "stock_tolerance",
+    "print_clearance": "print_clearance", "prop_fit": "prop_fit",
 }
 
 
