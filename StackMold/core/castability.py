@@ -105,6 +105,15 @@ def narrow(poly, width):
     return opening(poly, width - 4 * FIT_TOL).area < 0.99 * a
 
 
+def narrow_sheet(piece, width):
+    """Rule 1 for a sheet piece: the opening takes off a connected part of
+    more than width x width (1 % of a frame piece would hide a slit)."""
+    if width <= 0 or piece.area <= 0:
+        return False
+    lost = piece.difference(opening(piece, width - 4 * FIT_TOL))
+    return any(p.area > width * width for p in _polys(lost))
+
+
 def _farthest(piece, boundary):
     """Largest distance of piece's vertices from `boundary` (a line)."""
     pts = shapely.points(shapely.get_coordinates(piece))
@@ -637,6 +646,17 @@ def check(plan, geometry=None, before=None):
                     f"narrower than min_feature {w:g} mm ({e.polygon.area - opening(e.polygon, w).area:.3g} mm² of "
                     f"its {e.polygon.area:.3g} mm²): regularise the sections at min_feature before planning"), \
                 skipped, notes
+    inst = plan.instance
+    for k in range(ctx.n_layers):
+        sheet = geometry.sheet(k) if geometry is not None else inst.sheet(k)
+        for piece in _polys(sheet):
+            if narrow_sheet(piece, w):
+                c = piece.representative_point()
+                return (None, "instance",
+                        f"rule 1 (feature size, {RULES_2}): a piece of sheet {k} near ({c.x:.1f}, {c.y:.1f}) has "
+                        f"parts narrower than min_feature {w:g} mm: the laser cannot cut it; regularise the "
+                        f"sections at min_feature (sheet slivers between object parts become object)"), \
+                    skipped, notes
     for index, step, H, status in casts:
         ids = [i for i in step.get("elements", []) if i in ctx.emap]
         ml = ctx.ml(ids, spill)

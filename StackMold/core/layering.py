@@ -498,7 +498,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     fills, lips = _dissolvable(objects, options)
     if lips:
         # object overhanging an island by less than min_feature would lock
-        # the island piece in: that lip is not cast
+        # the island piece in: the lip becomes object below it
         all_regions, lip_change = _cut_lips(all_regions, lips)
         objects = [_union([g for _, g in regs]) for regs in all_regions]
         if lip_change is not None and (change is None or lip_change[0] > change[0]):
@@ -594,29 +594,27 @@ def _regularise(all_regions, options):
 
 
 def _cut_lips(all_regions, lips):
-    """Take the lips [(island layer, geometry)] out of every higher layer's
-    regions -> (regions, (mm, layer, (x, y)) or None)."""
+    """Each lip [(island layer k, geometry)] becomes object in layer k, given
+    to the material it borders most there: the island piece shrinks to
+    what can be lifted out past the object above, and no sheet sliver is
+    left (taking the lip off the layers above would leave one there).
+    -> (regions, (mm, layer, (x, y)) or None)."""
     worst = None
     out = list(all_regions)
     for k, lip in lips:
-        for j in range(k + 1, len(out)):
-            regs = out[j]
-            hit = False
-            new = []
-            for m, g in regs:
-                if g.intersects(lip) and _inter(g, lip).area > 0:
-                    g = _diff(g, lip)
-                    hit = True
-                if not g.is_empty:
-                    new.append((m, g))
-            if hit:
-                out[j] = new
+        regs = [(m, g) for m, g in out[k]]
+        if not regs:
+            continue
         for piece in lip.geoms:
+            grown = piece.buffer(1e-4)
+            i = max(range(len(regs)), key=lambda j: grown.intersection(regs[j][1].boundary).length)
+            regs[i] = (regs[i][0], _union([regs[i][1], MultiPolygon([piece])]))
             # a lip is a band; its width is about twice its area over its length
             mm = 2 * piece.area / piece.length if piece.length > 0 else 0.0
             if worst is None or mm > worst[0]:
                 c = piece.representative_point()
                 worst = (mm, k, (c.x, c.y))
+        out[k] = regs
     return out, worst
 
 

@@ -62,6 +62,17 @@ def test_rule1_rejects_an_element_narrower_than_min_feature(monkeypatch):
     assert verify(p).ok
 
 
+def test_rule1_rejects_a_sheet_sliver(monkeypatch):
+    # two compartments 0.5 mm apart: the sheet between them cannot be cut
+    inst = instances.from_boxes([[(A, 0, 0, 20, 20), (B, 20.5, 0, 40, 20)]])
+    p = planned(inst)
+    p.summary["rules"] = "mold-model/2"
+    res = verify(p)
+    assert not res.ok and res.reason.startswith("rule 1") and "sheet 0" in res.reason
+    monkeypatch.setattr(castability, "narrow_sheet", lambda poly, width: False)
+    assert verify(p).ok
+
+
 def test_rule1_small_cast_is_legal_but_noted():
     inst = instances.from_boxes([[(A, 0, 0, 20, 20), (B, 20, 0, 25, 5)]])   # B: 75 mm^3 = 0.075 ml
     p = planned(inst)
