@@ -124,14 +124,14 @@ def _farthest(piece, boundary):
     return float(d[i]), pts[i]
 
 
-def regularise_layer(regions, width, eps_area, grid=None):
+def regularise_layer(regions, width, eps_area, grid=None, record=None):
     """[(material, geometry)] of one layer -> (new regions, change) where the
     cavity has been opened (object parts narrower than `width` vanish) and
     closed (sheet slivers between close object parts become object, given
     to the neighbouring material), and each material region opened (its
     slivers go to the neighbour they share most boundary with). `change`:
     (largest distance in mm a changed piece reaches from the new boundary,
-    (x, y) there), or (0, None)."""
+    (x, y) there), or (0, None). `record` (a list) gets the changed pieces."""
     if width <= 0 or not regions:
         return regions, (0.0, None)
     regions = [(m, g) for m, g in regions if not g.is_empty]
@@ -185,6 +185,8 @@ def regularise_layer(regions, width, eps_area, grid=None):
                 changed.append(piece)
     if not changed:
         return regions, (0.0, None)
+    if record is not None:
+        record.extend(changed)
     out = [(m, fix(g)) for m, g in sorted(regs.items())]
     out = [(m, g) for m, g in out if not g.is_empty]
     # the change, as the deviation measures it: how far the old surface (the

@@ -466,7 +466,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
                             f"covered by a later part or brush); pick faces that run across layers")
     # rule 1 (castability.md): regularise every layer at min_feature before
     # elements are formed, and report the largest change
-    all_regions, change = _regularise(all_regions, options)
+    all_regions, change, changed = _regularise(all_regions, options)
     objects = [_union([g for _, g in regs]) for regs in all_regions]
     if change is not None and all(o.is_empty for o in objects):
         raise ParameterError(f"every section of the model is narrower than min_feature {options.min_feature:g} mm: "
@@ -489,6 +489,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
             warnings.append(f"the top {top:.3g} mm of the model end above the last mid-plane and are not in "
                             f"any layer; a layer offset moves the grid")
         all_regions, exact, objects = all_regions[k0:k1 + 1], exact[k0:k1 + 1], objects[k0:k1 + 1]
+        changed = {k - k0: g for k, g in changed.items() if k0 <= k <= k1}
         sections = [s[k0:k1 + 1] for s in sections]
         shift = np.array([0.0, 0.0, -k0 * t])
         if k0:
@@ -500,6 +501,8 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
         # object overhanging an island by less than min_feature would lock
         # the island piece in: the lip becomes object below it
         all_regions, lip_change = _cut_lips(all_regions, lips)
+        for k, lip in lips:
+            changed[k] = _union([changed.get(k, MultiPolygon()), lip])
         objects = [_union([g for _, g in regs]) for regs in all_regions]
         if lip_change is not None and (change is None or lip_change[0] > change[0]):
             change = (lip_change[0], lip_change[1] + k0, lip_change[2])   # layers counted before trimming
@@ -532,7 +535,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
         if progress.report(k + 1) is False:
             raise Cancelled()
     if want_faces:
-        _attach_breps(inst_layers, exact, fills, options)
+        _attach_breps(inst_layers, exact, fills, options, changed)
     if slivers:
         ks = sorted(slivers)
         ids = [e for k in ks for e in slivers[k]]
@@ -580,17 +583,20 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
 
 def _regularise(all_regions, options):
     """Rule 1 per layer (castability.regularise_layer) -> (regions, the
-    largest change (mm, layer, (x, y)) or None)."""
+    largest change (mm, layer, (x, y)) or None, {layer: the changed pieces})."""
     w = float(options.min_feature)
     if w <= 0:
-        return all_regions, None
-    out, worst = [], None
+        return all_regions, None, {}
+    out, worst, changed = [], None, {}
     for k, regs in enumerate(all_regions):
-        new, (mm, xy) = castability.regularise_layer(regs, w, options.eps_area, grid=GRID)
+        pieces = []
+        new, (mm, xy) = castability.regularise_layer(regs, w, options.eps_area, grid=GRID, record=pieces)
         out.append([(m, slicer.as_multipolygon(g)) for m, g in new])
-        if xy is not None and (worst is None or mm > worst[0]):
-            worst = (mm, k, xy)
-    return out, worst
+        if xy is not None:
+            changed[k] = _union(pieces)
+            if worst is None or mm > worst[0]:
+                worst = (mm, k, xy)
+    return out, worst, changed
 
 
 def _cut_lips(all_regions, lips):
@@ -682,7 +688,7 @@ def _exact_faces(placed, sections, polys, k, options):
             for mat, groups in out.items()}
 
 
-def _attach_breps(layers, exact, fills, options):
+def _attach_breps(layers, exact, fills, options, changed=None):
     """Element.brep: the exact face whose polygon is the element's (else a
     face with the element polygon's straight edges, extra['brep_exact'] =
     False: brushed and dissolvable regions, and elements that rule 1's
@@ -694,6 +700,13 @@ def _attach_breps(layers, exact, fills, options):
         faces_by_mat = exact[layer.index]
         if not faces_by_mat:
             continue
+        # where regularisation changed an element, its exact section is not
+        # its polygon any more: that element takes the polygon's face
+        touched = (changed or {}).get(layer.index)
+        if touched is not None and not touched.is_empty:
+            touched = touched.buffer(1e-3)
+        else:
+            touched = None
         for mat, faces in faces_by_mat.items():
             cands = [e for e in layer.elements if e.material == mat]
             for f in faces:
@@ -701,6 +714,8 @@ def _attach_breps(layers, exact, fills, options):
                 if fp.is_empty:
                     continue
                 for e in cands:
+                    if touched is not None and e.polygon.intersects(touched):
+                        continue
                     if e.brep is None and _same(e.polygon, fp, options):
                         e.brep = shapes.to_brep_text(f)
                         break

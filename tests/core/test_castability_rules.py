@@ -266,3 +266,29 @@ def test_teapot_like_two_materials_no_slivers_no_tiny_casts():
             ml = sum(emap[e].area for e in s["elements"]) * 3.0 / 1000 * 1.15
             assert (ml < 1.0) == (i in small)
     assert len([n for n in res.notes if "minimum batch" in n]) == len(small)
+
+
+def test_exact_elements_follow_the_regularised_polygon():
+    # a block with a round hole (exact arcs kept) and a 0.6 mm fin (removed):
+    # the fin's layers fall back to the regularised polygon as their face
+    import cadquery as cq
+    from StackMold.core.occ import section, shapes
+    body = cq.Workplane("XY").box(30, 20, 9).translate((0, 0, 4.5)).faces(">Z").workplane().hole(8)
+    fin = cq.Workplane("XY").box(10, 0.6, 9).translate((20, 0, 4.5))
+    solid = body.union(fin).val().wrapped
+    o = Options(time_limit=5.0)
+    L = pipeline.make_instance(pipeline.load_parts([PartSpec(pipeline.BrepText(shapes.to_brep_text(solid)), A)],
+                                                   o), options=o)
+    inst = L.instance
+    assert L.regularisation and L.regularisation["max_mm"] == pytest.approx(10.0, abs=0.2)
+    assert any("min_feature" in w for w in L.warnings)
+    for e in inst.elements():
+        assert not castability.narrow(e.polygon, 1.0)
+        assert e.polygon.bounds[2] <= 15.0 + 1e-6           # the fin is gone
+        from StackMold.core.occ import solids as S
+        face = section.face_polygon(S.faces_of(shapes.from_brep_text(e.brep))[0], 0.01)
+        assert face.symmetric_difference(e.polygon).area < 0.5, e.id
+        assert e.extra.get("brep_exact") is False
+    p = pipeline.plan(inst, o)
+    assert verify(p).ok and p.summary["rules"] == "mold-model/2"
+    assert p.summary["regularisation_mm"] == pytest.approx(10.0, abs=0.2)
