@@ -292,3 +292,13 @@ def test_exact_elements_follow_the_regularised_polygon():
     p = pipeline.plan(inst, o)
     assert verify(p).ok and p.summary["rules"] == "mold-model/2"
     assert p.summary["regularisation_mm"] == pytest.approx(10.0, abs=0.2)
+
+
+@pytest.mark.parametrize("bad", [{"cast": 99}, {"xy": [1]}, {"diameter": -4}, {"layers": [3, 1]}, "x"])
+def test_plan_file_names_a_broken_sprue(bad):
+    from StackMold.core.errors import PlanFileError
+    p = planned(slit_instance())
+    d = planfile.plan_to_json(p)
+    d["sprues"] = [bad if isinstance(bad, str) else dict(d["sprues"][0], **bad)]
+    with pytest.raises(PlanFileError, match=r"sprues\[0\]"):
+        planfile.plan_from_json(d)
