@@ -55,7 +55,22 @@ OPTION_PROPERTIES = (
     ("ChordalTolerance", "App::PropertyLength", "Input", "chordal_tolerance", _D.chordal_tolerance,
      "How closely the planning polygons follow curved section edges"),
     ("MinFeature", "App::PropertyLength", "Input", "min_feature", _D.min_feature,
-     "Slivers thinner than this cannot be cut and are reported"),
+     "Parts narrower than this cannot be cut or filled: sections are regularised at it, the change reported"),
+    # castability thresholds of mold-model/2 (castability.md)
+    ("MinBatch", "App::PropertyFloat", "Castability", "min_batch_ml", _D.min_batch_ml,
+     "Smallest batch (ml) worth mixing; smaller casts are reported"),
+    ("MinInlet", "App::PropertyLength", "Castability", "min_inlet", _D.min_inlet,
+     "Every pour opening holds a disc this wide, or the plan cuts a sprue"),
+    ("VentSpacing", "App::PropertyLength", "Castability", "vent_spacing", _D.vent_spacing,
+     "No covered ceiling point is farther than half this from a vent"),
+    ("SheetDensity", "App::PropertyFloat", "Castability", "sheet_density", _D.sheet_density,
+     "Density of the sheet stock (g/ml): island pieces lighter than the liquid float"),
+    ("StockTolerance", "App::PropertyFloat", "Castability", "stock_tolerance", _D.stock_tolerance,
+     "Thickness tolerance of the stock, as a fraction"),
+    ("PrintClearance", "App::PropertyLength", "Castability", "print_clearance", _D.print_clearance,
+     "Clearance per side for printed parts in the sheets"),
+    ("PropFit", "App::PropertyLength", "Castability", "prop_fit", _D.prop_fit,
+     "Clearance per side for props in their compartments"),
     ("TimeLimit", "App::PropertyFloat", "Planning", "time_limit", _D.time_limit,
      "Seconds the planner may search for fewer casts; the best plan found so far is kept"),
     ("Seed", "App::PropertyInteger", "Planning", "seed", _D.seed,
@@ -435,7 +450,8 @@ def compute(inputs, cache=None, progress=None, preview=True):
             cache.layered_key, cache.plan_key = lkey, None
         layered = cache.layered
         lap("slice")
-        pkey = _key(lkey, opts.time_limit, opts.seed)
+        pkey = _key(lkey, opts.time_limit, opts.seed, opts.min_inlet, opts.vent_spacing, opts.min_batch_ml,
+                    opts.vent_diameter, opts.spillage)
         if pkey != cache.plan_key or cache.plan is None:
             t = time.perf_counter()
             cache.plan = pipeline.plan(layered.instance, opts, progress)
