@@ -506,6 +506,9 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
         objects = [_union([g for _, g in regs]) for regs in all_regions]
         if lip_change is not None and (change is None or lip_change[0] > change[0]):
             change = (lip_change[0], lip_change[1] + k0, lip_change[2])   # layers counted before trimming
+    if change is not None:
+        # fills and the regularised object partition each layer on the grid
+        fills = [_diff(f, o) if not f.is_empty else f for f, o in zip(fills, objects)]
     warnings += _part_warnings(placed, sections, objects, n, t, options)
 
     # Elements: layer order, then a stable geometric order.
@@ -591,6 +594,16 @@ def _regularise(all_regions, options):
     for k, regs in enumerate(all_regions):
         pieces = []
         new, (mm, xy) = castability.regularise_layer(regs, w, options.eps_area, grid=GRID, record=pieces)
+        if xy is not None:
+            # snapped one by one, neighbours may overlap by a rounding: the
+            # regions partition the layer again on the grid
+            part, taken = [], MultiPolygon()
+            for m, g in new:
+                g = _diff(_clean(g), taken)
+                if not g.is_empty:
+                    part.append((m, g))
+                    taken = _union([taken, g])
+            new = part
         out.append([(m, slicer.as_multipolygon(g)) for m, g in new])
         if xy is not None:
             changed[k] = _union(pieces)
@@ -766,14 +779,18 @@ def _dissolvable(objects, options):
             if options.min_feature > 0:
                 # under a lip narrower than min_feature the piece is not
                 # trapped: the lip goes (rule 1), the piece stays sheet
-                kept = _clean(castability.opening(trapped, options.min_feature))
+                kept = _inter(_clean(castability.opening(trapped, options.min_feature)), trapped)
                 thin = [p for p in _diff(trapped, kept).geoms if p.area > options.eps_area]
                 if thin:
                     lips.append((k, _union(thin)))
+                # the rest of the piece is what no object lies over (the lips
+                # become object, not fill)
+                rest = _diff(MultiPolygon([piece]), trapped)
                 trapped = kept
                 if trapped.area <= options.eps_area:
                     continue
-            rest = _diff(MultiPolygon([piece]), trapped)
+            else:
+                rest = _diff(MultiPolygon([piece]), trapped)
             thin = [r for r in rest.geoms if _thin(r, options.min_feature)]
             d.append(_union([trapped] + thin))
         fills[k] = _union(d)
