@@ -1045,6 +1045,10 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
         summary["note"] = note
     out = Plan(instance, steps, summary)
     # mold-model/2: sprues, vents, thresholds and small casts on the plan
-    _castability.annotate(out, th, vent_diameter=vent_diameter, spillage=spillage)
+    if _castability.annotate(out, th, vent_diameter=vent_diameter, spillage=spillage):
+        # no plan keeps every castability rule: this one is a mold-model/1 fallback
+        summary["optimal"] = False
+        summary["note"] = (summary.get("note", "") + "; " if summary.get("note") else "") + \
+            "no plan found that keeps every mold-model/2 rule (see castability_problems)"
     progress.report(states, "planned")
     return out
