@@ -265,12 +265,14 @@ def sprue_spot(candidates, diameter):
     """A centre for a sprue of this diameter: candidates [(layer, region,
     blocked)] from the highest layer down, `region` the part of a
     compartment element the sprue may reach, `blocked` what its disc must
-    not touch on the way up. -> (layer, (x, y)) or None."""
+    not touch on the way up (or a function giving it). -> (layer, (x, y)) or None."""
     r = 0.5 * diameter
     for k, region, blocked in candidates:
         room = region.buffer(-r, quad_segs=8)
         if room.is_empty:
             continue
+        if callable(blocked):
+            blocked = blocked()        # built only for an element the sprue fits in
         if blocked is not None and not blocked.is_empty:
             room = room.difference(blocked.buffer(r + FIT_TOL, quad_segs=8))
         best = max(_polys(room), key=lambda p: p.area, default=None)

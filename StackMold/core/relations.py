@@ -327,17 +327,21 @@ class Relations:
                 if self._is_wide(t):
                     return True
         k_top = self.layer[tops.bit_length() - 1]
-        others_mask = self.layer_mask[k_top] & ~comp & ~loose
+        thin = not any(self._is_body(i) for i in bits(comp))
+        # the face a wall is poured over depends on the props around it
+        others_mask = self.layer_mask[k_top] & ~comp & ~loose if thin else 0
         key = (comp, cover, others_mask)
         r = self._pour.get(key)
         if r is not None:
             return r
-        top = unary_union(list(self.polys[bits(tops)]))
+        top = unary_union(list(self.polys[bits(tops)])) if tops & (tops - 1) else self.polys[tops.bit_length() - 1]
         cov = unary_union(list(self.polys[bits(cover)])) if cover else Polygon()
         opened = top.difference(cov) if cover else top
-        others = list(self.polys[bits(others_mask)])
-        free = self.instance.outline.difference(unary_union(others + ([cov] if cover else [])))
-        r = cb.pour_spot(opened, free, self.min_inlet, not any(self._is_body(i) for i in bits(comp)))
+        r = cb.has_disc(opened, self.min_inlet)
+        if not r and thin:
+            others = list(self.polys[bits(others_mask)])
+            free = self.instance.outline.difference(unary_union(others + ([cov] if cover else [])))
+            r = cb.pour_spot(opened, free, self.min_inlet, True)
         esc = opened
         if not r:
             spot = cb.sprue_spot(self._sprue_candidates(comp, tops, cov), self.min_inlet)
@@ -371,12 +375,17 @@ class Relations:
         out = []
         lows = sorted((i for i in bits(comp & ~tops) if self.layer[i] < k_top),
                       key=lambda i: (-self.layer[i], -self.area[i]))
+        def blocked_of(i):
+            def f():
+                blocked = [cov] if not cov.is_empty else []
+                for j in range(self.layer[i] + 1, min(k_top + 2, self.n_layers)):
+                    blocked += [self.polys[x] for x in self.layer_elems[j]
+                                if not (comp >> x) & 1 or j > k_top]
+                return unary_union(blocked) if blocked else Polygon()
+            return f
         for i in lows:
-            blocked = [cov] if not cov.is_empty else []
-            for j in range(self.layer[i] + 1, min(k_top + 2, self.n_layers)):
-                blocked += [self.polys[x] for x in self.layer_elems[j]
-                            if not (comp >> x) & 1 or j > k_top]
-            out.append((self.layer[i], self.polys[i], unary_union(blocked) if blocked else Polygon()))
+            if self._is_wide(i):
+                out.append((self.layer[i], self.polys[i], blocked_of(i)))
         return out
 
     def components(self, mask, within=None):
