@@ -5,6 +5,9 @@ says, and the time to slice and plan.
 
     .venv/bin/python tests/benchmarks/bench_castability.py [--time-limit S] [NAME ...]
 
+(the public models come from ../shared/models beside the repository, or
+$STACKMOLD_MODELS)
+
 Prints one table; asserts nothing.
 """
 

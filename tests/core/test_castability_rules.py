@@ -302,3 +302,21 @@ def test_plan_file_names_a_broken_sprue(bad):
     d["sprues"] = [bad if isinstance(bad, str) else dict(d["sprues"][0], **bad)]
     with pytest.raises(PlanFileError, match=r"sprues\[0\]"):
         planfile.plan_from_json(d)
+
+
+def test_rule2_placed_occupant_covers_the_inlet():
+    # a fixture standing on the top of the only layer leaves a 2 mm strip:
+    # no pour inlet while it is placed (its footprint covers like a solid)
+    from types import SimpleNamespace
+    from shapely.geometry import box
+    inst = instances.from_boxes([[(A, 0, 0, 20, 20)]])
+    p = planned(inst)
+    assert castability.check(p)[0] is None
+    inst.occupants = [SimpleNamespace(id="F1", kind="fixture", footprints={0: box(-5, -5, 18, 25)})]
+    assert castability.check(p)[0] is None            # not placed by any step: it covers nothing
+    i = next(i for i, s in enumerate(p.steps) if s["op"] == "cast")
+    p.steps.insert(i, {"op": "insert_fixture", "id": "F1"})
+    problem = castability.check(p)[0]
+    assert problem and problem[1] == "cast" and problem[2].startswith("rule 2")
+    p.steps.insert(i + 1, {"op": "remove_fixture", "id": "F1"})
+    assert castability.check(p)[0] is None
