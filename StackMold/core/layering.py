@@ -33,7 +33,7 @@ from shapely.geometry import MultiPolygon, Polygon, box
 
 from . import components as component_library
 from . import brushes as selectors
-from . import meshio, slicer
+from . import castability, meshio, slicer
 from .errors import InputError, MeshError, ParameterError
 from .materials import MaterialLibrary
 from .model import Component, Element, Instance, Layer, Layered
@@ -481,7 +481,15 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
             warnings.append(f"a brush of {b.material} on part '{placed[b.part].name}' paints nothing: no layer's "
                             f"mid-plane crosses its faces (flat faces lie between the planes, or the faces are "
                             f"covered by a later part or brush); pick faces that run across layers")
+    # rule 1 (castability.md): regularise every layer at min_feature before
+    # elements are formed, and report the largest change
+    all_regions, change, changed = _regularise(all_regions, options)
     objects = [_union([g for _, g in regs]) for regs in all_regions]
+    if change is not None and all(o.is_empty for o in objects):
+        raise ParameterError(f"every section of the model is narrower than min_feature {options.min_feature:g} mm: "
+                             f"nothing of it can be cut or cast",
+                             f"thicken the model, or give a smaller feature size (e.g. --min-feature "
+                             f"{options.min_feature / 2:g}) if your laser and material allow it")
     # A tip that ends below its layer's mid-plane leaves that layer empty:
     # such end layers are dropped (the grid moves with them).
     full = [k for k in range(n) if not objects[k].is_empty]
@@ -498,6 +506,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
             warnings.append(f"the top {top:.3g} mm of the model end above the last mid-plane and are not in "
                             f"any layer; a layer offset moves the grid")
         all_regions, exact, objects = all_regions[k0:k1 + 1], exact[k0:k1 + 1], objects[k0:k1 + 1]
+        changed = {k - k0: g for k, g in changed.items() if k0 <= k <= k1}
         sections = [s[k0:k1 + 1] for s in sections]
         shift = np.array([0.0, 0.0, -k0 * t])
         if k0:
@@ -505,7 +514,19 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
             translation = translation + shift
         n = k1 - k0 + 1
     warnings += _stack_height_warning(n, t, height)
-    fills = _dissolvable(objects, options)
+    fills, lips = _dissolvable(objects, options)
+    if lips:
+        # object overhanging an island by less than min_feature would lock
+        # the island piece in: the lip becomes object below it
+        all_regions, lip_change = _cut_lips(all_regions, lips)
+        for k, lip in lips:
+            changed[k] = _union([changed.get(k, MultiPolygon()), lip])
+        objects = [_union([g for _, g in regs]) for regs in all_regions]
+        if lip_change is not None and (change is None or lip_change[0] > change[0]):
+            change = (lip_change[0], lip_change[1] + k0, lip_change[2])   # layers counted before trimming
+    if change is not None:
+        # fills and the regularised object partition each layer on the grid
+        fills = [_diff(f, o) if not f.is_empty else f for f, o in zip(fills, objects)]
     warnings += _part_warnings(placed, sections, objects, n, t, options)
 
     # Elements: layer order, then a stable geometric order.
@@ -535,7 +556,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
         if progress.report(k + 1) is False:
             raise Cancelled()
     if want_faces:
-        _attach_breps(inst_layers, exact, fills, options)
+        _attach_breps(inst_layers, exact, fills, options, changed)
     if slivers:
         ks = sorted(slivers)
         ids = [e for k in ks for e in slivers[k]]
@@ -570,8 +591,75 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
         inst.occupants.append(occ)
         comp_specs.append(spec)
         inst.components.append(comp)
+    reg = None
+    if change is not None and change[0] > 0:
+        mm, k, xy = change
+        k = k - k0 if k >= k0 else k
+        reg = {"max_mm": round(mm, 4), "layer": int(k), "at": tuple(round(v, 4) for v in xy) if xy else None}
+        where = f" at ({xy[0]:.1f}, {xy[1]:.1f})" if xy else ""
+        # changes within the slicing's own chordal tolerance are not news
+        if mm > max(options.chordal_tolerance, 0.05 * options.min_feature):
+            warnings.append(f"parts narrower than min_feature {options.min_feature:g} mm were removed or merged "
+                            f"(regularisation): the object changes by up to {mm:.2f} mm (layer {k}{where}); "
+                            f"thicken the model there, or use a smaller --min-feature if your laser cuts finer")
+    if reg is not None:
+        inst.extra["regularisation"] = dict(reg, at=list(reg["at"]) if reg["at"] else None,
+                                            min_feature=float(options.min_feature))
     return Layered(inst, placed, tuple(map(tuple, R.tolist())), tuple(translation.tolist()),
-                   comp_specs, warnings)
+                   comp_specs, warnings, reg)
+
+
+def _regularise(all_regions, options):
+    """Rule 1 per layer (castability.regularise_layer) -> (regions, the
+    largest change (mm, layer, (x, y)) or None, {layer: the changed pieces})."""
+    w = float(options.min_feature)
+    if w <= 0:
+        return all_regions, None, {}
+    out, worst, changed = [], None, {}
+    for k, regs in enumerate(all_regions):
+        pieces = []
+        new, (mm, xy) = castability.regularise_layer(regs, w, options.eps_area, grid=GRID, record=pieces)
+        if xy is not None:
+            # snapped one by one, neighbours may overlap by a rounding: the
+            # regions partition the layer again on the grid
+            part, taken = [], MultiPolygon()
+            for m, g in new:
+                g = _diff(_clean(g), taken)
+                if not g.is_empty:
+                    part.append((m, g))
+                    taken = _union([taken, g])
+            new = part
+        out.append([(m, slicer.as_multipolygon(g)) for m, g in new])
+        if xy is not None:
+            changed[k] = _union(pieces)
+            if worst is None or mm > worst[0]:
+                worst = (mm, k, xy)
+    return out, worst, changed
+
+
+def _cut_lips(all_regions, lips):
+    """Each lip [(island layer k, geometry)] becomes object in layer k, given
+    to the material it borders most there: the island piece shrinks to
+    what can be lifted out past the object above, and no sheet sliver is
+    left (taking the lip off the layers above would leave one there).
+    -> (regions, (mm, layer, (x, y)) or None)."""
+    worst = None
+    out = list(all_regions)
+    for k, lip in lips:
+        regs = [(m, g) for m, g in out[k]]
+        if not regs:
+            continue
+        for piece in lip.geoms:
+            grown = piece.buffer(1e-4)
+            i = max(range(len(regs)), key=lambda j: grown.intersection(regs[j][1].boundary).length)
+            regs[i] = (regs[i][0], _union([regs[i][1], MultiPolygon([piece])]))
+            # a lip is a band; its width is about twice its area over its length
+            mm = 2 * piece.area / piece.length if piece.length > 0 else 0.0
+            if worst is None or mm > worst[0]:
+                c = piece.representative_point()
+                worst = (mm, k, (c.x, c.y))
+        out[k] = regs
+    return out, worst
 
 
 def _regions(placed, sections, brushes, mesh_secs, zmids, options, used=None):
@@ -638,16 +726,25 @@ def _exact_faces(placed, sections, polys, k, options):
             for mat, groups in out.items()}
 
 
-def _attach_breps(layers, exact, fills, options):
+def _attach_breps(layers, exact, fills, options, changed=None):
     """Element.brep: the exact face whose polygon is the element's (else a
     face with the element polygon's straight edges, extra['brep_exact'] =
-    False: brushed and dissolvable regions); Layer.cavity_brep: the
+    False: brushed and dissolvable regions, and elements that rule 1's
+    regularisation changed, whose exact face no longer matches);
+    Layer.cavity_brep: the
     compound of the layer's element faces."""
     from .occ import section, shapes
     for layer in layers:
         faces_by_mat = exact[layer.index]
         if not faces_by_mat:
             continue
+        # where regularisation changed an element, its exact section is not
+        # its polygon any more: that element takes the polygon's face
+        touched = (changed or {}).get(layer.index)
+        if touched is not None and not touched.is_empty:
+            touched = touched.buffer(1e-3)
+        else:
+            touched = None
         for mat, faces in faces_by_mat.items():
             cands = [e for e in layer.elements if e.material == mat]
             for f in faces:
@@ -655,6 +752,8 @@ def _attach_breps(layers, exact, fills, options):
                 if fp.is_empty:
                     continue
                 for e in cands:
+                    if touched is not None and e.polygon.intersects(touched):
+                        continue
                     if e.brep is None and _same(e.polygon, fp, options):
                         e.brep = shapes.to_brep_text(f)
                         break
@@ -676,12 +775,15 @@ def _same(p, q, options):
 
 def _dissolvable(objects, options):
     """D_k = island(S_k) ∩ ⋃_{j>k} O_j, grown to the whole island piece where
-    the rest of the piece would be thinner than min_feature."""
+    the rest of the piece would be thinner than min_feature; and the lips:
+    trapped bands narrower than min_feature, which are taken out of the
+    object above instead (-> fills, [(k, lip)])."""
     n = len(objects)
     fills = [MultiPolygon()] * n
+    lips = []
     holed = [k for k in range(n) if any(len(p.interiors) for p in objects[k].geoms)]
     if not holed:
-        return fills
+        return fills, lips
     # Union of the object above each holed layer, accumulated from the top.
     above = {}
     acc = MultiPolygon()
@@ -699,11 +801,25 @@ def _dissolvable(objects, options):
             trapped = _inter(MultiPolygon([piece]), above[k])
             if trapped.area <= options.eps_area:
                 continue
-            rest = _diff(MultiPolygon([piece]), trapped)
+            if options.min_feature > 0:
+                # under a lip narrower than min_feature the piece is not
+                # trapped: the lip goes (rule 1), the piece stays sheet
+                kept = _inter(_clean(castability.opening(trapped, options.min_feature)), trapped)
+                thin = [p for p in _diff(trapped, kept).geoms if p.area > options.eps_area]
+                if thin:
+                    lips.append((k, _union(thin)))
+                # the rest of the piece is what no object lies over (the lips
+                # become object, not fill)
+                rest = _diff(MultiPolygon([piece]), trapped)
+                trapped = kept
+                if trapped.area <= options.eps_area:
+                    continue
+            else:
+                rest = _diff(MultiPolygon([piece]), trapped)
             thin = [r for r in rest.geoms if _thin(r, options.min_feature)]
             d.append(_union([trapped] + thin))
         fills[k] = _union(d)
-    return fills
+    return fills, lips
 
 
 def _part_warnings(placed, sections, objects, n, t, options):

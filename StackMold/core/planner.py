@@ -44,6 +44,7 @@ from . import progress as _progress
 from .model import Plan, RULES
 from .relations import Relations, bits
 from . import occupants as _occupants
+from . import castability as _castability
 
 # Down-closed candidate sets per material and state beyond which a state's
 # branches are the heuristic ones (the search then proves nothing by itself).
@@ -258,6 +259,10 @@ class Search:
                 fail = layer[f] if fail is None else min(fail, layer[f])
         if fail is not None:
             return None, fail - 1
+        # mold-model/2 rule 2: a pour inlet (or sprue) for every compartment
+        for c in rel.components(X):
+            if not rel.pourable(c, c & top_mask, S, props):
+                return None, top - 1
         return Phase(material, X, H, props, hmin2), None
 
     def _closed_sets(self, ready, cap):
@@ -949,7 +954,8 @@ def _write_reserve(rel, T):
     return min(0.15 * T, 0.01 + 8e-5 * rel.n)
 
 
-def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0):
+def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability=None,
+         vent_diameter=3.0, spillage=0.15):
     """-> model.Plan: the fewest-cast buildup found within `time_limit`
     seconds (proven minimal when summary.optimal), never "no plan".
     The clock starts here: building the relations, the search and writing
@@ -959,6 +965,8 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0):
     end = t0 + T
     progress.stage("planning")
     rel = Relations(instance)
+    th = _castability.thresholds(castability)
+    rel.set_castability(th)
     # the search stops early enough for grouping the cures and writing the steps
     deadline = end - _write_reserve(rel, T)
     lb0 = Search(rel, deadline).lower_bound(0)
@@ -1050,5 +1058,12 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0):
     }
     if note:
         summary["note"] = note
+    out = Plan(instance, steps, summary)
+    # mold-model/2: sprues, vents, thresholds and small casts on the plan
+    if _castability.annotate(out, th, vent_diameter=vent_diameter, spillage=spillage):
+        # no plan keeps every castability rule: this one is a mold-model/1 fallback
+        summary["optimal"] = False
+        summary["note"] = (summary.get("note", "") + "; " if summary.get("note") else "") + \
+            "no plan found that keeps every mold-model/2 rule (see castability_problems)"
     progress.report(states, "planned")
-    return Plan(instance, steps, summary)
+    return out

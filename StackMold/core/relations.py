@@ -301,6 +301,93 @@ class Relations:
             self._open_cache[key] = r
         return r
 
+    # -- mold-model/2 rule 2 (and 3 under cured cover): see castability.py
+    def set_castability(self, th):
+        """Switch the pour-inlet test on (thresholds of castability.THRESHOLDS)."""
+        self.min_inlet = float(th.get("min_inlet", 0.0) or 0.0)
+        self.vent_reach = 0.5 * float(th.get("vent_spacing", 0.0) or 0.0)
+        self._wide = {}
+        self._body = {}
+        self._pour = {}
+
+    def pourable(self, comp, tops, nonempty, loose=0):
+        """Can compartment `comp` (its elements `tops` in the top layer) be
+        poured with the cured elements `nonempty` standing above: its open
+        region holds a disc of min_inlet, or a sprue fits; and where cured
+        material covers its top, the air reaches the opening? `loose`: the
+        props of the cast (their tops are part of the face a pour stands on)."""
+        if not getattr(self, "min_inlet", 0.0):
+            return True
+        from . import castability as cb
+        cover = 0
+        for t in bits(tops):
+            cover |= self.above(t, nonempty)
+        if not cover:
+            for t in bits(tops):
+                if self._is_wide(t):
+                    return True
+        k_top = self.layer[tops.bit_length() - 1]
+        thin = not any(self._is_body(i) for i in bits(comp))
+        # the face a wall is poured over depends on the props around it
+        others_mask = self.layer_mask[k_top] & ~comp & ~loose if thin else 0
+        key = (comp, cover, others_mask)
+        r = self._pour.get(key)
+        if r is not None:
+            return r
+        top = unary_union(list(self.polys[bits(tops)])) if tops & (tops - 1) else self.polys[tops.bit_length() - 1]
+        cov = unary_union(list(self.polys[bits(cover)])) if cover else Polygon()
+        opened = top.difference(cov) if cover else top
+        r = cb.has_disc(opened, self.min_inlet)
+        if not r and thin:
+            others = list(self.polys[bits(others_mask)])
+            free = self.instance.outline.difference(unary_union(others + ([cov] if cover else [])))
+            r = cb.pour_spot(opened, free, self.min_inlet, True)
+        esc = opened
+        if not r:
+            spot = cb.sprue_spot(self._sprue_candidates(comp, tops, cov), self.min_inlet)
+            if spot is not None:
+                r = True
+                esc = esc.union(cb.disc(spot[1], self.min_inlet))
+        if r and cover and self.vent_reach > 0:
+            # cured material over the top cannot be vented: the air has to
+            # reach the opening
+            trapped = top.intersection(cov).difference(esc.buffer(self.vent_reach, quad_segs=16))
+            r = trapped.area <= cb.VENT_AREA_TOL
+        self._pour[key] = r
+        return r
+
+    def _is_wide(self, i):
+        w = self._wide.get(i)
+        if w is None:
+            from . import castability as cb
+            w = self._wide[i] = cb.has_disc(self.polys[i], self.min_inlet)
+        return w
+
+    def _is_body(self, i):
+        w = self._body.get(i)
+        if w is None:
+            from . import castability as cb
+            w = self._body[i] = cb.has_disc(self.polys[i], cb.WALL_FACTOR * self.min_inlet)
+        return w
+
+    def _sprue_candidates(self, comp, tops, cov):
+        k_top = self.layer[tops.bit_length() - 1]
+        out = []
+        lows = sorted((i for i in bits(comp & ~tops) if self.layer[i] < k_top),
+                      key=lambda i: (-self.layer[i], -self.area[i]))
+        def blocked_of(i):
+            def f():
+                blocked = [cov] if not cov.is_empty else []
+                for j in range(self.layer[i] + 1, min(k_top + 2, self.n_layers)):
+                    blocked += [self.polys[x] for x in self.layer_elems[j]
+                                if not (comp >> x) & 1 or j > k_top]
+                return unary_union(blocked) if blocked else Polygon()
+            return f
+        for i in lows:
+            if self._is_wide(i):
+                out.append((self.layer[i], self.polys[i], blocked_of(i)))
+        return out
+
     def components(self, mask, within=None):
         """Connected components (list of masks) of the elements of `mask`
         under touching/stacked adjacency restricted to `within` (default mask)."""
