@@ -286,9 +286,8 @@ class _LocalBest:
         return contextlib.nullcontext()
 
 
-# What every candidate shares. The pool's workers are spawned (a fork of a
-# process holding OCCT's threads can deadlock), so they get the parts once,
-# in their initializer, as plain data: meshes as arrays, B-reps as BREP text.
+# What every candidate shares. Spawned workers (see advise) get the parts
+# once, in their initializer, as plain data: meshes as arrays, B-reps as BREP text.
 _JOB = {}
 
 
@@ -370,9 +369,13 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
     job = dict(brushes=brushes, components=list(components), options=options, time_limit=tl)
     _JOB.update(job, models=models)
     if jobs > 1:
-        ctx = mp.get_context("spawn")
+        # fork is quick and safe while OCCT is not loaded (mesh parts); with
+        # OCCT's threads in the process a fork can deadlock, so spawn then
+        import sys
+        forkable = "fork" in mp.get_all_start_methods() and not any(m.startswith("OCP") for m in sys.modules)
+        ctx = mp.get_context("fork" if forkable else "spawn")
         best = ctx.Value("i", -1) if prune else None
-        pool = ctx.Pool(jobs, initializer=_init, initargs=(best, _portable(models), job))
+        pool = ctx.Pool(jobs, initializer=_init, initargs=(best, models if forkable else _portable(models), job))
         try:
             for n, (i, ev) in enumerate(pool.imap_unordered(_work, items), 1):
                 results[i] = ev
