@@ -252,6 +252,11 @@ def cmd_plan(args):
 
 def cmd_verify(args):
     from .core import verify
+    if os.path.isdir(args.plan):      # a build folder: the plan, then its files read back
+        from .core import readback
+        code, text = readback.verify_folder(args.plan)
+        print(text, file=sys.stdout if code == 0 else sys.stderr)
+        return code
     code, text = verify.verify_file(args.plan)
     print(text, file=sys.stdout if code == 0 else sys.stderr)
     return code
@@ -352,8 +357,10 @@ def parser():
     sv = sub.add_parser("verify", help="check a plan by simulating it",
                         description="Simulate a plan JSON step by step under the mold model. Exit 0 if valid "
                                     "(prints the counts), 1 if invalid (prints the step and why), 2 if the file "
-                                    "cannot be read.")
-    sv.add_argument("plan", metavar="PLAN.json")
+                                    "cannot be read. Given a build folder (stackmold build --out DIR), also read "
+                                    "back its laser SVG/DXF, STEP and STL files and check them against the plan; "
+                                    "exit 1 naming the part that differs.")
+    sv.add_argument("plan", metavar="PLAN.json|DIR")
     sv.set_defaults(func=cmd_verify)
 
     sb = sub.add_parser("build", help="plan and write every file to cut, print and pour the mold",

@@ -58,6 +58,9 @@ def step_lines(plan: Plan):
             out.append(f"Place component {s.get('id')}{kind} in its fixture")
         elif op == "demold":
             out.append("Demold: lift the stack out of the box and break the sheets away along the grid lines")
+        elif op == "seal":
+            itf = list(s.get("interface") or ["?", "?"]) + ["?", "?"]
+            out.append(f"Seal the cured {itf[0]} where {itf[1]} will touch it: {s.get('product', 'a barrier coat')}")
         else:
             out.append(f"{op}")
     return out

@@ -19,6 +19,12 @@ class Material:
     dissolvable: bool = False
     shore: str = ""           # hardness, where the maker states one
     description: str = ""
+    # what does not mix (castability rule 8); each entry names a material,
+    # a kind (silicone, resin...) or a cure system (platinum, tin, ...)
+    cure_system: str = ""     # platinum, tin, polyurethane, epoxy, gypsum, wax
+    inhibited_by: tuple = ()  # cured materials that stop this one curing where it touches them
+    no_bond: tuple = ()       # cured materials this one does not stick to
+    seal: str = ""            # barrier coat to brush on an inhibiting surface before casting this
 
     def to_json(self):
         d = asdict(self)
@@ -43,10 +49,28 @@ class Material:
                 dissolvable=bool(d.get("dissolvable", False)),
                 shore=str(d.get("shore", "")),
                 description=str(d.get("description", "")),
+                cure_system=str(d.get("cure_system", "")),
+                inhibited_by=_names(d.get("inhibited_by", ()), name, "inhibited_by"),
+                no_bond=_names(d.get("no_bond", ()), name, "no_bond"),
+                seal=str(d.get("seal", "")),
             )
         except (TypeError, ValueError, OverflowError) as exc:
             raise InputError(f"material '{name}' has a bad field ({exc})",
                              "numbers must be numbers, colour '#rrggbb'") from None
+
+
+def _names(v, name, key):
+    if isinstance(v, str):
+        v = [v]
+    if not isinstance(v, (list, tuple)) or not all(isinstance(x, str) for x in v):
+        raise InputError(f"material '{name}' has {key} {v!r}",
+                         "give a list of material names, kinds or cure systems, e.g. [\"tin\", \"resin_black\"]")
+    return tuple(v)
+
+
+def matches(m, entries):
+    """Whether material m is named in `entries` by its name, kind or cure system."""
+    return any(x in (m.name, m.kind, m.cure_system) for x in entries if x)
 
 
 def _color(c, name):
@@ -71,7 +95,39 @@ _BUILTIN = [
     ("beeswax", "wax", "#e0c060", 0.96, 5, 30, True, "", "beeswax: dissolvable fill, melted out after demolding"),
 ]
 
-BUILTIN = {row[0]: Material(*row) for row in _BUILTIN}
+# Rule 8 data of the built-in materials: cure system, inhibitors, no-bond
+# partners and the barrier coat. Platinum silicones do not cure against
+# tin-cure silicone, latex, sulphur clays and polyurethane (its amine and tin
+# catalysts); polyurethane foams and stays tacky on damp gypsum; silicone
+# sticks to nothing but fresh silicone of its own kind without a primer.
+_PT_SEAL = ("two thin coats of clear acrylic lacquer (or a PVA barrier coat) brushed on the cured surface, "
+            "30 min dry between and after coats")
+_COMPAT = {
+    "resin": dict(cure_system="polyurethane", inhibited_by=("gypsum",), no_bond=("silicone", "wax"),
+                  seal="two coats of shellac on the cured plaster, 1 h dry"),
+    "silicone": dict(cure_system="platinum", inhibited_by=("tin", "polyurethane", "latex", "sulphur"),
+                     no_bond=("silicone", "wax", "resin", "plaster"), seal=_PT_SEAL),
+    "plaster": dict(cure_system="gypsum", no_bond=("silicone", "wax")),
+    "wax": dict(cure_system="wax"),
+}
+_EPOXY = dict(cure_system="epoxy", inhibited_by=(), no_bond=("silicone", "wax"))
+
+BUILTIN = {row[0]: Material(*row, **(_EPOXY if row[0] == "resin_clear" else _COMPAT.get(row[1], {})))
+           for row in _BUILTIN}
+
+# The sheet stock the mold is cut from: what it needs before the first cast
+# (castability rule 9). Porous stock is sealed (or the cast soaks in and
+# locks the sheet to the part), every stock gets a release agent.
+SHEET_STOCK = {
+    "plywood": {"density_g_per_ml": 0.6, "porous": True,
+                "seal": "two coats of shellac or acrylic lacquer on every face and cut edge, 1 h dry",
+                "release": "a thin film of paste wax (or a spray release for silicone) on every face that meets a cast"},
+    "mdf": {"density_g_per_ml": 0.75, "porous": True,
+            "seal": "three coats of shellac on every face and cut edge (MDF edges drink), 1 h dry",
+            "release": "a thin film of paste wax (or a spray release for silicone) on every face that meets a cast"},
+    "acrylic": {"density_g_per_ml": 1.19, "porous": False, "seal": "",
+                "release": "a spray release agent (resin and plaster stick to acrylic)"},
+}
 
 
 class MaterialLibrary:

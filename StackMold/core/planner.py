@@ -1036,4 +1036,5 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0):
     if note:
         summary["note"] = note
     progress.report(states, "planned")
-    return Plan(instance, steps, summary)
+    from . import compat      # rule 8: seal steps on interfaces that inhibit a cure
+    return compat.with_seals(Plan(instance, steps, summary))

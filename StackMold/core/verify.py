@@ -29,6 +29,7 @@ SHEET_OPS = ("add_sheets", "remove_sheets")
 PROP_OPS = ("insert_prop", "remove_prop")
 BOOKING_OPS = ("insert_component", "insert_fixture")
 OPS = SHEET_OPS + PROP_OPS + ("cast", "cure") + BOOKING_OPS + ("demold",)
+OPS = OPS + ("seal",)      # rule 8 barrier coats (core/compat.py)
 
 # Summary keys a plan may state; each must equal what its steps give.
 SUMMARY_COUNTS = ("casts", "cures", "sheet_ops", "prop_ops", "steps")
@@ -630,6 +631,11 @@ class Simulator:
     _insert_component = _booking
     _insert_fixture = _booking
 
+    def _seal(self, step, index):
+        from . import compat
+        solid = {self.g.els[i].material for i, s in enumerate(self.status) if s == SOLID}
+        return compat.seal_problem(self.g.inst, step, solid)
+
     def _demold(self, step, index):
         g = self.g
         left = {st: [i for i, s in enumerate(self.status) if s == st] for st in (PROP, EMPTY)}
@@ -720,6 +726,11 @@ def verify(plan: Plan) -> VerifyResult:
         reason = sim.apply(s, i)
         if reason:
             return fail(i, s["op"], reason)
+    if (plan.summary or {}).get("rules") == "mold-model/2" or any(s.get("op") == "seal" for s in steps):
+        from . import compat      # rule 8: a cast against a cured inhibitor needs a seal
+        found = compat.contact_problem(plan)
+        if found:
+            return fail(found[0], "cast", found[1])
     if sim.ended_at is None:
         left = [x for x, st in enumerate(sim.status) if st != SOLID]
         if left:

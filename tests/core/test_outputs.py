@@ -164,6 +164,8 @@ def test_svg_outlines_equal_the_parts_grown_by_half_the_kerf(built):
         from shapely import affinity
         b = region.bounds
         best = None
+        if (laser[pid].extra or {}).get("engraved_face") == "bottom":
+            want = affinity.scale(want, -1, 1, origin=(0, 0))     # cut face down
         for turned in (want, affinity.rotate(want, 90, origin=(0, 0))):
             flipped = affinity.scale(turned, 1, -1, origin=(0, 0))
             bw = flipped.bounds

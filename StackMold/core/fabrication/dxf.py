@@ -14,6 +14,9 @@ from ezdxf import units
 from ..segments import arc_sweep
 
 CUT, ENGRAVE = "CUT", "ENGRAVE"
+# engraving of parts cut face down (mirrored): it ends up on their bottom face
+ENGRAVE_BOTTOM = "ENGRAVE_BOTTOM"
+APPID = "STACKMOLD"     # each entity's XDATA names its part, for the read-back
 
 
 @contextmanager
@@ -56,17 +59,23 @@ def stock_dxf(stock):
         doc.header["$MEASUREMENT"] = 1
         doc.layers.add(CUT, color=1)        # red
         doc.layers.add(ENGRAVE, color=5)    # blue
+        doc.layers.add(ENGRAVE_BOTTOM, color=4)   # cyan: the part's bottom face
+        doc.appids.add(APPID)
         msp = doc.modelspace()
         for pl in stock.placements:
             paths = stock.paths[pl.part_id]
+            tag = [(1000, pl.part_id)]
+            eng_layer = ENGRAVE_BOTTOM if getattr(paths, "face", "top") == "bottom" else ENGRAVE
             for line in paths.engrave:
                 if len(line) > 1:
-                    msp.add_lwpolyline([_pt(p) for p in line], dxfattribs={"layer": ENGRAVE})
+                    msp.add_lwpolyline([_pt(p) for p in line], dxfattribs={"layer": eng_layer}).set_xdata(APPID, tag)
             for line in paths.perforate:
                 if len(line) > 1:
-                    msp.add_lwpolyline([_pt(p) for p in line], dxfattribs={"layer": CUT})
+                    msp.add_lwpolyline([_pt(p) for p in line], dxfattribs={"layer": CUT}).set_xdata(
+                        APPID, tag + [(1000, "perforation")])
             for loop in paths.cut:
-                _add_loop(msp, loop)
+                for e in _add_loop(msp, loop):
+                    e.set_xdata(APPID, tag)
         _fixed_classes(doc)
         buf = io.StringIO()
         doc.write(buf)
@@ -74,18 +83,19 @@ def stock_dxf(stock):
 
 
 def _add_loop(msp, loop):
+    """-> the entities added."""
     att = {"layer": CUT}
     if len(loop) == 1 and loop[0][0] == "circle":
         c, r = loop[0][1], loop[0][2]
-        msp.add_circle(_pt(c), _r(r), dxfattribs=att)
-        return
+        return [msp.add_circle(_pt(c), _r(r), dxfattribs=att)]
+    added = []
     if any(s[0] == "circle" for s in loop):     # not a contour: each circle on its own
         for s in loop:
             if s[0] == "circle":
-                msp.add_circle(_pt(s[1]), _r(s[2]), dxfattribs=att)
+                added.append(msp.add_circle(_pt(s[1]), _r(s[2]), dxfattribs=att))
         loop = [s for s in loop if s[0] != "circle"]
         if not loop:
-            return
+            return added
     # one closed polyline per contour, arcs as bulges: a laser program
     # then follows the contour without lifting, and the file stays small
     pts = []
@@ -103,4 +113,4 @@ def _add_loop(msp, loop):
                 a = a0 + (sweep * i / n) * (1 if ccw else -1)
                 q = p0 if i == 0 else (c[0] + r * math.cos(a), c[1] + r * math.sin(a))
                 pts.append(_pt(q) + (_r(b),))
-    msp.add_lwpolyline(pts, format="xyb", close=True, dxfattribs=att)
+    return added + [msp.add_lwpolyline(pts, format="xyb", close=True, dxfattribs=att)]

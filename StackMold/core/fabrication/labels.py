@@ -177,3 +177,46 @@ def text_strokes(text, height, x=0.0, y=0.0, angle=0.0):
     if x or y:
         lines = [affinity.translate(ln, x, y) for ln in lines]
     return lines
+
+
+# ------------------------------------------------- faces that touch the cast
+
+ENGRAVE_MARGIN = 1.0    # mm kept between any engraving and a cast it could be moulded into
+FACES = ("top", "bottom")
+
+
+def _clear(piece, cast, margin):
+    if cast is None or cast.is_empty:
+        return piece
+    return piece.difference(cast.buffer(margin))
+
+
+def engraving_face(piece, above, below, margin=ENGRAVE_MARGIN):
+    """(face, region): the face of a flat part to engrave and the part of
+    it that touches no cast. A part's top face lies against the cavity of
+    the layer above (`above`), its bottom face against the layer below
+    (`below`); whatever is engraved there is moulded into the object. The
+    face with more free area wins (top on a tie: cut as drawn)."""
+    top = _clear(piece, above, margin)
+    bottom = _clear(piece, below, margin)
+    if top.area + 1e-6 >= bottom.area:
+        return "top", top
+    return "bottom", bottom
+
+
+def through_free(piece, above, below, margin=ENGRAVE_MARGIN):
+    """The part of the piece where neither face touches a cast: where a
+    perforation (cut through the sheet) may go."""
+    return _clear(_clear(piece, above, margin), below, margin)
+
+
+def mirrored_strokes(strokes, box):
+    """Label strokes mirrored across their box's vertical centre line. A
+    part engraved on its bottom face is cut face down (mirrored on the
+    bed); its label, mirrored once here and once with the part, still
+    reads the right way on the bed and on the part."""
+    from shapely.affinity import scale
+    if not strokes or box is None:
+        return strokes
+    cx = 0.5 * (box.bounds[0] + box.bounds[2])
+    return [scale(s, xfact=-1.0, yfact=1.0, origin=(cx, 0.0)) for s in strokes]

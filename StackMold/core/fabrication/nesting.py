@@ -18,7 +18,7 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from ..errors import ParameterError
-from ..segments import arc_sweep
+from ..segments import arc_sweep, loop_gaps, loops_region
 from .. import occ
 
 S = occ.lazy("solids")
@@ -33,6 +33,7 @@ class LaserPaths:
     perforate: list = field(default_factory=list)
     engrave: list = field(default_factory=list)
     bounds: tuple = (0.0, 0.0, 0.0, 0.0)
+    face: str = "top"      # the face engraved; "bottom": the part is cut face down (mirrored)
 
 
 @dataclass
@@ -44,6 +45,8 @@ class Placement:
     rotated: bool       # turned 90 degrees counter-clockwise
     width: float        # box size as placed
     height: float
+    dx: float = 0.0     # the part's flat frame onto the bed: turn (if rotated), then shift by (dx, dy)
+    dy: float = 0.0
 
 
 @dataclass
@@ -145,6 +148,11 @@ def part_paths(part, kerf):
                     loops.append(segs)
             # material grows by d: a round hole shrinks on its own, a circle
             loops.extend([("circle", c, r - d)] for c, r in round_holes if r - d > 1e-6)
+        if loops is not None and not _loops_follow(loops, prof.geom, d):
+            # OCCT's offset can drop edges (a corner rounded to exactly the
+            # offset distance collapses) and leave an arc closed by a chord:
+            # cut the polygon rather than a piece of the part
+            loops = None
     if loops is None:
         geom = prof.geom.buffer(d, join_style=1, quad_segs=8) if d > 0 else prof.geom
         loops = []
@@ -154,8 +162,67 @@ def part_paths(part, kerf):
             loops.extend(_ring_loop(r.coords) for r in g.interiors)
     # holes first, the outline last: the part stays put until its holes are cut
     loops.sort(key=lambda lp: abs(_loop_area(lp)))
-    return LaserPaths(loops, [list(ln.coords) for ln in prof.perforate],
-                      [list(ln.coords) for ln in prof.engrave], tuple(bounds))
+    paths = LaserPaths(loops, [list(ln.coords) for ln in prof.perforate],
+                       [list(ln.coords) for ln in prof.engrave], tuple(bounds))
+    if (getattr(part, "extra", None) or {}).get("engraved_face") == "bottom":
+        paths = mirrored(paths)
+    return paths
+
+
+def _mx(p):
+    return (-p[0], p[1])
+
+
+def mirrored(paths):
+    """The paths of a part cut face down: mirrored in x, so the face the
+    laser engraves is the part's bottom face once it is turned over."""
+    def ms(s):
+        if s[0] == "line":
+            return ("line", _mx(s[1]), _mx(s[2]))
+        if s[0] == "arc":
+            return ("arc", _mx(s[1]), s[2], _mx(s[3]), _mx(s[4]), not s[5])
+        return ("circle", _mx(s[1]), s[2])
+    # a mirrored loop runs the other way round: reversed, it keeps its sense
+    def ml(lp):
+        out = []
+        for s in reversed([ms(x) for x in lp]):
+            if s[0] == "line":
+                out.append(("line", s[2], s[1]))
+            elif s[0] == "arc":
+                out.append(("arc", s[1], s[2], s[4], s[3], not s[5]))
+            else:
+                out.append(s)
+        return out
+    b = paths.bounds
+    return LaserPaths([ml(lp) for lp in paths.cut], [[_mx(p) for p in pl] for pl in paths.perforate],
+                      [[_mx(p) for p in pl] for pl in paths.engrave], (-b[2], b[1], -b[0], b[3]), "bottom")
+
+
+def path_deviation(loops, geom, d):
+    """mm^2 of material the loops cut wrongly: the area between the region
+    they bound and `geom` grown by d (the beam runs d outside the part)."""
+    region = loops_region(loops)
+    want = geom.buffer(d, join_style=1, quad_segs=8) if d > 0 else geom
+    try:
+        return region.symmetric_difference(want).area
+    except Exception:
+        return float("inf")
+
+
+def path_tolerance(geom, d):
+    """The area the loops may differ from the part by: a 0.1 mm band along
+    its outline (the chordal tolerance of the polygon plus the mitre of
+    the beam) and 0.5 % of its area."""
+    return 0.1 * (geom.length + 8 * math.pi * d) + 0.005 * geom.area + 1e-3
+
+
+def _loops_follow(loops, geom, d):
+    """Every loop closed and the loops bounding `geom` grown by d."""
+    if any(loop_gaps(lp, 1e-3) for lp in loops):
+        return False
+    if geom is None or geom.is_empty:
+        return True
+    return path_deviation(loops, geom, d) <= path_tolerance(geom, d)
 
 
 def _transform(paths, rotated, dx, dy):
@@ -172,7 +239,7 @@ def _transform(paths, rotated, dx, dy):
 
     return LaserPaths([[ts(s) for s in lp] for lp in paths.cut],
                       [[tp(p) for p in pl] for pl in paths.perforate],
-                      [[tp(p) for p in pl] for pl in paths.engrave])
+                      [[tp(p) for p in pl] for pl in paths.engrave], face=paths.face)
 
 
 def nest(parts, kerf, bed, spacing):
@@ -242,7 +309,7 @@ def nest(parts, kerf, bed, spacing):
         else:
             dx, dy = x - minx, y - miny
         stock = sheets[si]
-        stock.placements.append(Placement(part.id, si, x, y, rot, ow, oh))
+        stock.placements.append(Placement(part.id, si, x, y, rot, ow, oh, dx, dy))
         stock.paths[part.id] = _transform(pp, rot, dx, dy)
     return sheets
 

@@ -713,19 +713,25 @@ class _Builder:
                     face = FlatFace.of(piece)
                 frame = piece.distance(border) < 1e-6
                 label = L.sheet_label(k, num)
-                strokes, lbox = place_label(piece, label)
-                engrave = list(strokes or [])
+                # rule 6: engrave only where this face touches no cast
+                above = self.cav[k + 1] if k + 1 < n else None
+                below = self.cav[k - 1] if k > 0 else None
+                side, free = L.engraving_face(piece, above, below)
+                strokes, lbox = place_label(free, label)
+                engrave = list(_face_strokes(strokes, lbox, side) or [])
                 keep_out = lbox.buffer(1.0) if lbox is not None else None
                 if strokes and num == 0:
                     small = f"Z{layer.z0:g}-{layer.z1:g}"
-                    s2, b2 = place_label(piece.difference(lbox.buffer(0.8)), small, heights=(SMALL_TEXT,))
+                    s2, b2 = place_label(free.difference(lbox.buffer(0.8)), small, heights=(SMALL_TEXT,))
                     if s2:
-                        engrave += s2
+                        engrave += _face_strokes(s2, b2, side)
                         keep_out = keep_out.union(b2.buffer(1.0))
                 perforate = []
                 if frame and o.grid_mode != "off":
-                    avoid = [g for g in (keep_out, None if extra_holes.is_empty else extra_holes.buffer(1.0))
-                             if g is not None]
+                    cast_side = piece.difference(free if o.grid_mode == "engrave" else
+                                                 L.through_free(piece, above, below))
+                    avoid = [g for g in (keep_out, None if extra_holes.is_empty else extra_holes.buffer(1.0),
+                                         None if cast_side.is_empty else cast_side) if g is not None]
                     ko = unary_union(avoid) if avoid else None
                     grid = _grid_lines(piece, o.grid_spacing, ko)
                     if o.grid_mode == "perforate":
@@ -737,6 +743,7 @@ class _Builder:
                     L.sheet_id(k, num), "sheet", label, k, None, KIND_COLORS["sheet"], solid,
                     Profile(piece, face, engrave, perforate, layer.z1 - layer.z0),
                     {"piece": num, "frame": frame, "small": strokes is None,
+                     "engraved_face": side if (engrave or perforate) else None,
                      "holes_area": holes_area if num == 0 else 0.0,
                      "exact": bool(exact and i in matched)}))
             _check(self.progress, k + 1, f"sheet {k + 1}/{n}")
@@ -783,7 +790,12 @@ class _Builder:
             if vent_geom is not None:
                 geom = geom.difference(vent_geom)
             label = L.prop_label(eid)
-            strokes, _ = place_label(geom, label)
+            # rule 6: the label faces a sheet or the air, never the cast
+            n = len(self.inst.layers)
+            side, free = L.engraving_face(geom, self.cav[e.layer + 1] if e.layer + 1 < n else None,
+                                          self.cav[e.layer - 1] if e.layer > 0 else None)
+            strokes, lbox = place_label(free, label)
+            strokes = _face_strokes(strokes, lbox, side)
             m = self.inst.materials.get(e.material)
             solid = Deferred("prism", face, layer.z0, layer.z1 - layer.z0) if face is not None else \
                 Deferred(_empty_shape)
@@ -791,6 +803,7 @@ class _Builder:
                 L.prop_id(eid), "prop", label, e.layer, e.material, KIND_COLORS["prop"], solid,
                 Profile(geom, face, list(strokes or []), [], layer.z1 - layer.z0),
                 {"element": eid, "small": strokes is None, "exact": exact,
+                 "engraved_face": side if strokes else None,
                  "vents": len(vents), "blocks": m.name if m else e.material}))
 
     # -- dissolvable fills ---------------------------------------------
@@ -986,6 +999,14 @@ def _untouched(geom):
     if geom.is_empty:
         return geom
     return geom.buffer(-PINCH, join_style=2).buffer(PINCH, join_style=2)
+
+
+def _face_strokes(strokes, lbox, side):
+    """Label strokes for the face `side`: mirrored in their box for the
+    bottom face (the part is cut face down, see nesting)."""
+    if not strokes:
+        return strokes
+    return L.mirrored_strokes(strokes, lbox) if side == "bottom" else strokes
 
 
 def _axis_plate(prof, plane, at, thick):

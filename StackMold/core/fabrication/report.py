@@ -166,8 +166,31 @@ def build_report(mold, plan, options, stock_sheets, files):
         "summary": _steady(plan.summary),
         "warnings": list(mold.warnings),
         "files": sorted(files),
+        "parts": part_records(mold, stock_sheets),
     }
     return _round(report)
+
+
+def part_records(mold, stock_sheets):
+    """One record per part, what a read-back of the files needs: where its
+    laser paths lie on which stock sheet (turn by 90 degrees if `rotated`,
+    then shift by dx, dy), its cut area and colour, the face engraved."""
+    where = {pl.part_id: pl for st in stock_sheets for pl in st.placements}
+    out = []
+    for p in mold.parts:
+        rec = {"id": p.id, "kind": p.kind, "layer": p.layer, "color": p.color}
+        pl = where.get(p.id)
+        if pl is not None:
+            rec.update({"stock": pl.stock + 1, "rotated": bool(pl.rotated), "dx": float(pl.dx), "dy": float(pl.dy),
+                        "area_mm2": float(p.profile.geom.area)})
+            holes = (p.extra or {}).get("holes_area")
+            if holes:
+                rec["holes_mm2"] = float(holes)    # the layer's vents, slots and cut-outs
+            face = (p.extra or {}).get("engraved_face")
+            if face:
+                rec["engraved_face"] = face
+        out.append(rec)
+    return out
 
 
 def _timing(key):

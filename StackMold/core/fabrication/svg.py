@@ -92,7 +92,8 @@ def part_elements(pid, paths, fl):
         cut.append(f'<path id="{escape(pid)}-perforation" d="'
                    + " ".join(polyline_d(pl, fl) for pl in paths.perforate if len(pl) > 1) + '"/>')
     if paths.engrave:
-        eng.append(f'<path id="{escape(pid)}-engrave" d="'
+        # which face of the part in the mold carries it (bottom: cut face down)
+        eng.append(f'<path id="{escape(pid)}-engrave" data-face="{paths.face}" d="'
                    + " ".join(polyline_d(pl, fl) for pl in paths.engrave if len(pl) > 1) + '"/>')
     # circles of a hole come before the outline so the piece stays put
     return cut, eng

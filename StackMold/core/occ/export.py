@@ -10,7 +10,7 @@ import re
 from OCP.BRepMesh import BRepMesh_IncrementalMesh
 from OCP.IFSelect import IFSelect_RetDone
 from OCP.Interface import Interface_Static
-from OCP.Quantity import Quantity_Color, Quantity_TOC_RGB
+from OCP.Quantity import Quantity_Color, Quantity_TOC_RGB, Quantity_TOC_sRGB
 from OCP.STEPCAFControl import STEPCAFControl_Writer
 from OCP.STEPControl import STEPControl_AsIs
 from OCP.StlAPI import StlAPI_Writer
@@ -24,7 +24,7 @@ from OCP.XCAFApp import XCAFApp_Application
 def _rgb(hex_color):
     h = hex_color.lstrip("#")
     r, g, b = (int(h[i:i + 2], 16) / 255.0 for i in (0, 2, 4))
-    return Quantity_Color(r, g, b, Quantity_TOC_RGB)
+    return Quantity_Color(r, g, b, Quantity_TOC_sRGB)   # library colours are sRGB; OCCT keeps linear
 
 
 class _Quiet:
@@ -64,9 +64,11 @@ def _write_step(items, path, name):
     for pname, shape, color in items:
         label = shapes.AddShape(shape, False)
         TDataStd_Name.Set_s(label, TCollection_ExtendedString(pname))
-        if color:
-            colors.SetColor(label, _rgb(color), XCAFDoc_ColorSurf)
         comp = shapes.AddComponent(top, label, TopLoc_Location())
+        if color:
+            # on the instance: set on the part's own label, OCCT's writer
+            # left 30 of the figurine's 45 parts without a style
+            colors.SetColor(comp, _rgb(color), XCAFDoc_ColorSurf)
         TDataStd_Name.Set_s(comp, TCollection_ExtendedString(pname))
     shapes.UpdateAssemblies()
     writer = STEPCAFControl_Writer()
@@ -115,7 +117,7 @@ def _canonical_occurrence_ids(path):
 _STYLE_TYPES = {"MECHANICAL_DESIGN_GEOMETRIC_PRESENTATION_REPRESENTATION", "STYLED_ITEM",
                 "PRESENTATION_STYLE_ASSIGNMENT", "SURFACE_STYLE_USAGE", "SURFACE_SIDE_STYLE",
                 "SURFACE_STYLE_FILL_AREA", "FILL_AREA_STYLE", "FILL_AREA_STYLE_COLOUR",
-                "COLOUR_RGB", "DRAUGHTING_PRE_DEFINED_COLOUR"}
+                "COLOUR_RGB", "DRAUGHTING_PRE_DEFINED_COLOUR", "PRESENTATION_STYLE_BY_CONTEXT"}
 _ENTITY = re.compile(r"#(\d+) = ([A-Z_0-9]+)(\(.*?\));\n", re.S)
 _REF = re.compile(r"#(\d+)")
 
@@ -185,3 +187,118 @@ def write_stl(shape, path, deflection=0.05, angle=0.3):
     if not w.Write(shape, str(path)):
         raise RuntimeError(f"cannot write STL file {path}")
     return os.path.getsize(path)
+
+
+# ------------------------------------------------------------- read back
+
+def _hex(c):
+    """'#rrggbb' of a Quantity_Color, in sRGB (what the file and the
+    library both mean by a colour)."""
+    r, g, b = (c.Values(Quantity_TOC_sRGB) if hasattr(c, "Values") else (c.Red(), c.Green(), c.Blue()))
+    return "#" + "".join(f"{max(0, min(255, int(round(v * 255)))):02x}" for v in (r, g, b))
+
+
+def read_step_parts(path):
+    """The parts of a STEP assembly as written by write_step: [(name,
+    shape, '#rrggbb' or None)], one per component of the top assembly
+    (a leaf shape of a flat file when it has no assembly)."""
+    from OCP.STEPCAFControl import STEPCAFControl_Reader
+    from OCP.TDF import TDF_LabelSequence
+    from OCP.XCAFDoc import XCAFDoc_ColorGen, XCAFDoc_ColorCurv
+    app = XCAFApp_Application.GetApplication_s()
+    doc = TDocStd_Document(TCollection_ExtendedString("XmlOcaf"))
+    app.InitDocument(doc)
+    reader = STEPCAFControl_Reader()
+    reader.SetNameMode(True)
+    reader.SetColorMode(True)
+    with _Quiet():
+        if reader.ReadFile(str(path)) != IFSelect_RetDone or not reader.Transfer(doc):
+            raise RuntimeError(f"cannot read STEP file {path}")
+    shapes = XCAFDoc_DocumentTool.ShapeTool_s(doc.Main())
+    colors = XCAFDoc_DocumentTool.ColorTool_s(doc.Main())
+
+    def name_of(label):
+        attr = TDataStd_Name()
+        if label.FindAttribute(TDataStd_Name.GetID_s(), attr):
+            return attr.Get().ToExtString()
+        return ""
+
+    def color_of(*labels):
+        c = Quantity_Color()
+        for lab in labels:
+            for kind in (XCAFDoc_ColorSurf, XCAFDoc_ColorGen, XCAFDoc_ColorCurv):
+                if colors.GetColor_s(lab, kind, c):
+                    return _hex(c)
+        return None
+
+    free = TDF_LabelSequence()
+    shapes.GetFreeShapes(free)
+    out = []
+    for i in range(1, free.Length() + 1):
+        top = free.Value(i)
+        comps = TDF_LabelSequence()
+        if shapes.IsAssembly_s(top) and shapes.GetComponents_s(top, comps, False):
+            for j in range(1, comps.Length() + 1):
+                comp = comps.Value(j)
+                ref = comp
+                from OCP.TDF import TDF_Label
+                ref = TDF_Label()
+                if not shapes.GetReferredShape_s(comp, ref):
+                    ref = comp
+                out.append((name_of(comp) or name_of(ref), shapes.GetShape_s(comp), color_of(comp, ref)))
+        else:
+            out.append((name_of(top), shapes.GetShape_s(top), color_of(top)))
+    return out
+
+
+def stl_defects(path):
+    """How a printed STL fails to be a closed solid: [] when every edge of
+    its triangles is shared by exactly two of them, consistently oriented,
+    and it encloses a positive volume; else short descriptions."""
+    import struct
+    with open(path, "rb") as f:
+        data = f.read()
+    tris = []
+    if len(data) >= 84 and 84 + 50 * struct.unpack_from("<I", data, 80)[0] == len(data):
+        n = struct.unpack_from("<I", data, 80)[0]
+        for i in range(n):
+            v = struct.unpack_from("<12f", data, 84 + 50 * i)
+            tris.append((v[3:6], v[6:9], v[9:12]))
+    else:
+        try:
+            text = data.decode("ascii")
+        except UnicodeDecodeError:
+            return ["not a readable STL file"]
+        vs = [tuple(float(x) for x in ln.split()[1:4]) for ln in text.splitlines()
+              if ln.strip().startswith("vertex")]
+        if not vs or len(vs) % 3:
+            return ["not a readable STL file"]
+        tris = [tuple(vs[i:i + 3]) for i in range(0, len(vs), 3)]
+    if not tris:
+        return ["no triangles"]
+    key = {}
+
+    def vid(p):
+        k = tuple(round(c, 5) for c in p)
+        return key.setdefault(k, len(key))
+
+    edges = {}
+    vol = 0.0
+    for a, b, c in tris:
+        ia, ib, ic = vid(a), vid(b), vid(c)
+        if len({ia, ib, ic}) < 3:
+            continue
+        for u, v in ((ia, ib), (ib, ic), (ic, ia)):
+            edges[(u, v)] = edges.get((u, v), 0) + 1
+        vol += (a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+                + a[2] * (b[0] * c[1] - b[1] * c[0])) / 6.0
+    out = []
+    open_ = sum(1 for (u, v), n in edges.items() if (v, u) not in edges)
+    bad = sum(1 for (u, v), n in edges.items() if n > 1 or edges.get((v, u), 0) > 1)
+    if open_:
+        out.append(f"{open_} open edges (holes in the surface)")
+    if bad:
+        out.append(f"{bad} edges shared by more than two triangles or flipped")
+    if vol <= 0:
+        out.append("encloses no volume (inside out or flat)")
+    return out

@@ -14,7 +14,7 @@ from OCP.BRepAdaptor import BRepAdaptor_Curve
 from OCP.BRepAlgoAPI import BRepAlgoAPI_Cut, BRepAlgoAPI_Fuse, BRepAlgoAPI_Common
 from OCP.BRepBuilderAPI import (BRepBuilderAPI_MakePolygon, BRepBuilderAPI_MakeFace,
                                 BRepBuilderAPI_MakeEdge, BRepBuilderAPI_MakeWire,
-                                BRepBuilderAPI_Transform)
+                                BRepBuilderAPI_Transform, BRepBuilderAPI_NurbsConvert)
 from OCP.BRepCheck import BRepCheck_Analyzer
 from OCP.BRepGProp import BRepGProp
 from OCP.BRepOffset import BRepOffset_MakeOffset, BRepOffset_Skin
@@ -25,7 +25,8 @@ from OCP.Bnd import Bnd_Box
 from OCP.BRepBndLib import BRepBndLib
 from OCP.GCPnts import GCPnts_QuasiUniformDeflection
 from OCP.GProp import GProp_GProps
-from OCP.GeomAbs import GeomAbs_Line, GeomAbs_Circle, GeomAbs_Arc, GeomAbs_Intersection
+from OCP.GeomAbs import (GeomAbs_Line, GeomAbs_Circle, GeomAbs_Arc, GeomAbs_Intersection, GeomAbs_Ellipse,
+                         GeomAbs_BSplineCurve, GeomAbs_BezierCurve)
 from OCP.ShapeUpgrade import ShapeUpgrade_UnifySameDomain
 from OCP.TopAbs import TopAbs_FACE, TopAbs_SOLID, TopAbs_WIRE, TopAbs_REVERSED, TopAbs_EDGE
 from OCP.TopTools import TopTools_ListOfShape
@@ -259,12 +260,30 @@ def overlap_volume(a, b):
 
 # ------------------------------------------------------------------- solids
 
+_PLAIN_CURVES = (GeomAbs_Line, GeomAbs_Circle, GeomAbs_Ellipse, GeomAbs_BSplineCurve, GeomAbs_BezierCurve)
+
+
+def _plain_curves(face):
+    """The face with every edge a line, conic or B-spline: an offset
+    curve (OCCT's kerf offset of an ellipse or spline) extrudes into a
+    surface of extrusion that STEP readers drop, leaving loose faces
+    where the solid was. Such a face is converted to B-splines."""
+    f = TopoDS.Face_s(face)
+    if all(BRepAdaptor_Curve(TopoDS.Edge_s(e)).GetType() in _PLAIN_CURVES for e in explore(f, TopAbs_EDGE)):
+        return f
+    try:
+        nf = TopoDS.Face_s(BRepBuilderAPI_NurbsConvert(f, True).Shape())
+        return nf if is_valid(nf) else f
+    except Exception:
+        return f
+
+
 def prism(face_or_faces, z0, height):
     """Solid(s) of the face(s) in z=0 extruded over [z0, z0 + height]."""
     faces = face_or_faces if isinstance(face_or_faces, (list, tuple)) else faces_of(face_or_faces)
     solids = []
     for f in faces:
-        s = BRepPrimAPI_MakePrism(f, gp_Vec(0, 0, height), True).Shape()
+        s = BRepPrimAPI_MakePrism(_plain_curves(f), gp_Vec(0, 0, height), True).Shape()
         solids.extend(solids_of(s))
     shape = solids[0] if len(solids) == 1 else compound(solids)
     return translate(shape, 0.0, 0.0, z0) if z0 else shape
