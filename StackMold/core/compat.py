@@ -127,7 +127,7 @@ def with_seals(plan):
         pending.append({"op": SEAL, "interface": [n, m], "product": inst.materials[m].seal or
                         "a barrier coat recommended by the maker of " + m,
                         "elements": sorted({b for _, b in c["pairs"]})})
-    if not inserts and not bonds:
+    if not inserts and not bonds and "seals" in (plan.summary or {}):
         return plan
     new = []
     for j, s in enumerate(steps):

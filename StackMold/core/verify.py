@@ -726,7 +726,8 @@ def verify(plan: Plan) -> VerifyResult:
         reason = sim.apply(s, i)
         if reason:
             return fail(i, s["op"], reason)
-    if (plan.summary or {}).get("rules") == "mold-model/2" or any(s.get("op") == "seal" for s in steps):
+    sm = plan.summary or {}
+    if sm.get("rules") == "mold-model/2" or "seals" in sm or any(s.get("op") == "seal" for s in steps):
         from . import compat      # rule 8: a cast against a cured inhibitor needs a seal
         found = compat.contact_problem(plan)
         if found:

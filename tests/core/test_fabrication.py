@@ -66,13 +66,13 @@ def hand():
 def coexist(a, b):
     """Whether parts a and b are ever in the stack at the same time."""
     def sheets_with(p):
-        if p.kind == "bracket":
+        if p.kind in ("bracket", "wedge"):
             return p.extra["stack_height"]
         return None
-    if a.kind == "bracket" and b.kind == "bracket":
+    if a.kind in ("bracket", "wedge") and b.kind in ("bracket", "wedge"):
         return a.extra["stack_height"] == b.extra["stack_height"]
     for x, y in ((a, b), (b, a)):
-        if x.kind == "bracket" and y.kind == "sheet":
+        if x.kind in ("bracket", "wedge") and y.kind == "sheet":
             return y.layer < x.extra["stack_height"]
     if {a.kind, b.kind} == {"prop", "dissolvable"}:
         return a.extra.get("element") != b.extra.get("element")

@@ -285,9 +285,9 @@ def test_exact_circle_gives_dxf_circle_and_svg_circle(tmp_path):
     root = ET.parse(os.path.join(res.out_dir, "laser/sheet_01.svg")).getroot()
     assert any(abs(float(c.get("r")) - 5.9) < 1e-6 for c in root.iter(SVGNS + "circle"))
     # the straight outline grows by kerf/2 with sharp (mitred) corners: four
-    # lines, no arcs
+    # lines and the key's corner cut, no arcs
     outline = nesting.part_paths(mold.part("S00"), o.kerf).cut[-1]
-    assert [s[0] for s in outline] == ["line"] * 4
+    assert [s[0] for s in outline] == ["line"] * 5
     xs = sorted(s[1][0] for s in outline)
     assert (xs[0], xs[-1]) == (pytest.approx(-20.1, abs=1e-9), pytest.approx(20.1, abs=1e-9))
 

@@ -165,8 +165,8 @@ def test_time_limit_still_gives_valid_plan():
 
 # ---------------------------------------------------------------- mutations
 
-def _invalid(inst, steps):
-    return not _verify.verify(Plan(inst, steps, {})).ok
+def _invalid(inst, steps, summary=None):
+    return not _verify.verify(Plan(inst, steps, dict(summary or {}))).ok
 
 
 @pytest.mark.parametrize("name", sorted(instances.LAYERED_EXAMPLES))
@@ -176,8 +176,10 @@ def test_mutated_plans_are_rejected(name):
     inst = instances.LAYERED_EXAMPLES[name]()
     p = planner.plan(inst)
     steps = p.steps
+    # the rules the plan claims (and the seals it was checked for), not its counts
+    claims = {k: p.summary[k] for k in ("rules", "seals") if k in p.summary}
     for i in range(len(steps)):
-        assert _invalid(inst, steps[:i] + steps[i + 1:]), f"dropping step {i} {steps[i]} went unnoticed"
+        assert _invalid(inst, steps[:i] + steps[i + 1:], claims), f"dropping step {i} {steps[i]} went unnoticed"
     rel = Relations(inst)
     for i, s in enumerate(steps):
         if s["op"] != "cast":

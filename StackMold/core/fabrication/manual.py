@@ -68,7 +68,7 @@ class _Stack:
                 if s.get("op") in ("insert_component", "insert_fixture")}
         return [fx for cid, fx in sorted(self.mold.fixtures.items()) if cid in done]
 
-    def top_view(self, h, state, highlight, title, fixtures=()):
+    def top_view(self, h, state, highlight, title, fixtures=(), vent_cast=None):
         """What you see looking down into the box: each layer only where
         every sheet and filled compartment above it leaves it open."""
         inst = self.inst
@@ -109,6 +109,10 @@ class _Stack:
                 items.append((e.polygon.boundary, "none", CAST_STROKE, 1.0, "highlight"))
         from shapely.geometry import Point
         for v in self.mold.vents:
+            # only the vents of the cast this step is for (rule 9): the others
+            # are not open at this height, or not yet
+            if vent_cast is not None and v["cast"] != vent_cast:
+                continue
             if "blocked_by" not in v and v["layer"] + 1 < h:
                 items.append((Point(v["x"], v["y"]).buffer(v["diameter"] / 2, quad_segs=8),
                               "#000000", "#000000", 0.8, "vent"))
@@ -184,6 +188,7 @@ def _step_text(stack, st, mold, casts_by_step, fixtures_by_comp):
         title = f"Add sheet{'s' if len(ks) > 1 else ''} {', '.join(L.sheet_label(k) for k in ks)}"
         paras.append(f"Place {len(names)} piece{'s' if len(names) > 1 else ''} on top of the stack, "
                      f"engraved side up, bottom one first: <b>{_h(', '.join(names))}</b>.")
+        paras += _face_down_note(mold, ks)
         islands = [n for n in names if "." in n]
         if islands:
             paras.append(f"Islands {_h(', '.join(islands))} are loose: set each into its hole in the sheet of the same number.")
@@ -206,6 +211,7 @@ def _step_text(stack, st, mold, casts_by_step, fixtures_by_comp):
             title = f"Insert prop {lab}"
             paras.append(f"Drop prop <b>{_h(lab)}</b> (layer {k}) into its compartment in sheet "
                          f"{_h(L.sheet_label(k) if e else '?')}, engraved side up, flat on what is below.")
+            paras += _prop_note(mold, s.get("element"))
             checks = [f"prop {lab} seated flat"]
         else:
             title = f"Remove prop {lab}"
@@ -222,6 +228,7 @@ def _step_text(stack, st, mold, casts_by_step, fixtures_by_comp):
         if brackets:
             paras.append(f"Clamp the stack of {h} sheet{'s' if h > 1 else ''} with brackets "
                          f"<b>{_h(', '.join(brackets))}</b>: slide each down its slots, then along until its jaws grip.")
+            paras += _wedge_note(mold, h)
             checks.append("brackets on, stack squeezed")
         paras.append(f'<div class="mix">Mix <b>{_fmt(c.get("mix_ml", 0.0), 1)} ml</b> '
                      f'(<b>{_fmt(c.get("mix_g", 0.0), 1)} g</b>) of <b>{_h(mname)}</b>'
@@ -238,8 +245,9 @@ def _step_text(stack, st, mold, casts_by_step, fixtures_by_comp):
             paras.append(f"{len(vents)} vent hole{'s' if len(vents) > 1 else ''} let the air out "
                          "(black dots); pour until material shows in each.")
             checks.append("material showing in every vent")
-        checks = [f"{_fmt(c.get('mix_ml', 0.0), 1)} ml of {mname} mixed and degassed"] + checks + \
+        checks = [_prepared(m, mname, c.get("mix_ml", 0.0))] + checks + \
             [f"compartment {e} filled" for e in els]
+        paras += _cast_notes(m, mname, c, stack)
     elif op == "cure":
         minutes = s.get("minutes")
         title = "Cure"
@@ -259,6 +267,13 @@ def _step_text(stack, st, mold, casts_by_step, fixtures_by_comp):
         else:
             paras.append(f"Place component <b>{_h(cid)}</b> where the model shows it.")
         checks = [f"{cid} seated, wires led out"]
+    elif op == "seal":
+        itf = list(s.get("interface") or ["?", "?"]) + ["?", "?"]
+        title = f"Seal the cured {itf[0]}"
+        paras.append(f"Brush <b>{_h(s.get('product', 'a barrier coat'))}</b> on the cured {_h(itf[0])} "
+                     f"({_h(', '.join(s.get('elements', [])))}) where {_h(itf[1])} will touch it: {_h(itf[0])} "
+                     f"stops {_h(itf[1])} curing on contact. Let it dry before the next step.")
+        checks = [f"{itf[0]} surface sealed and dry"]
     elif op == "demold":
         title = "Demold"
         paras.append("Take off the brackets, lift the sheets from the top, and break the frame pieces away "
@@ -266,6 +281,7 @@ def _step_text(stack, st, mold, casts_by_step, fixtures_by_comp):
         if mold.by_kind("dissolvable"):
             paras.append("Melt or dissolve the fill (" + _h(", ".join(sorted({p.material for p in mold.by_kind('dissolvable')})))
                          + ") out of the part.")
+            paras += _fill_out_notes(inst, sorted({p.material for p in mold.by_kind("dissolvable")}))
         paras.append("Trim the vent sprues flush.")
         checks = ["part out", "sprues trimmed"]
     else:
@@ -287,6 +303,7 @@ def _liquid_casts(stack, st):
 def manual_html(mold, plan, options, stock_sheets, report, catalog_svg, placements_by_part):
     stack = _Stack(mold, plan)
     stack.plan_spillage = options.spillage
+    stack.options = options
     casts_by_step = {c["step"]: c for c in mold.casts}
     fixtures_by_comp = dict(sorted(mold.fixtures.items()))
     counts = report["counts"]
@@ -309,6 +326,7 @@ def manual_html(mold, plan, options, stock_sheets, report, catalog_svg, placemen
         out.append(f"<tr><td>{_h(name)}</td><td>{m['casts']}</td><td>{_fmt(m['mix_ml'], 1)}</td>"
                    f"<td>{_fmt(m['mix_g'], 1)}</td></tr>")
     out.append("</table>")
+    out += _prepare_section(mold, plan, options)
     out.append('<h2 id="steps">Steps</h2>')
     for st in mold.history:
         op = st.step.get("op")
@@ -322,7 +340,8 @@ def manual_html(mold, plan, options, stock_sheets, report, catalog_svg, placemen
         out.append(f"<h3>Step {n}: {_h(title)}</h3>")
         out.extend(f"<p>{p}</p>" if not p.startswith("<div") else p for p in paras)
         out.append('<div class="drawings">')
-        out.append(f'<figure class="top">{stack.top_view(h, state, highlight, f"step {n} top view", stack.fixtures_in(st.index))}'
+        vc = next((c["cast"] for c in mold.casts if c["step"] >= st.index), None)
+        out.append(f'<figure class="top">{stack.top_view(h, state, highlight, f"step {n} top view", stack.fixtures_in(st.index), vc)}'
                    f"<figcaption>Top view of the stack ({h} sheet{'s' if h != 1 else ''})</figcaption></figure>")
         out.append(f'<figure class="side">{stack.side_view(h, state, highlight, f"step {n} section")}'
                    "<figcaption>Section through the layers</figcaption></figure>")
@@ -377,3 +396,106 @@ def catalog_svg(mold, width=180.0, real_mm=False):
         x += max(w, 12.0) + 6.0
         row_h = max(row_h, h)
     return drawing_svg(items, stroke=0.2, title="small parts", real_mm=real_mm)
+
+
+# ------------------------------------------- castability rule 9: what the maker does
+
+def _option(options, name):
+    from ..castability import THRESHOLDS
+    return getattr(options, name, THRESHOLDS[name])
+
+
+def _prepare_section(mold, plan, options):
+    """Before the first cast: seal and release the stock, release on every
+    prop, and the joints that will not bond."""
+    from ..materials import SHEET_STOCK
+    from ..compat import NO_BOND_ADVICE
+    stock_name = getattr(options, "sheet_material", "plywood")
+    stock = SHEET_STOCK.get(stock_name, SHEET_STOCK["plywood"])
+    out = ['<h2 id="prepare">Before the first cast</h2>', "<ol>"]
+    if stock["porous"]:
+        out.append(f"<li><b>Seal</b> every sheet, prop and bracket ({_h(stock_name)} is porous: a cast soaks in "
+                   f"and locks the sheet to the part): {_h(stock['seal'])}.</li>")
+    out.append(f"<li><b>Release</b>: {_h(stock['release'])}. Give every prop the same release on all its faces "
+               "each time before it goes in.</li>")
+    face_down = [p.label for p in mold.laser_parts() if (p.extra or {}).get("engraved_face") == "bottom"]
+    if face_down:
+        out.append(f"<li>{len(face_down)} parts are engraved on their <b>bottom</b> face (the face that touches no "
+                   f"cast): the laser cuts them face down; they go in engraved side down: {_h(', '.join(face_down))}.</li>")
+    out.append("</ol>")
+    bonds = (plan.summary or {}).get("no_bond") or []
+    if bonds:
+        out.append('<h3 id="no-bond">Joints that do not bond</h3><ul>')
+        seen = set()
+        for b in bonds:
+            key = (b.get("cured"), b.get("cast"))
+            if key in seen:
+                continue
+            seen.add(key)
+            out.append(f"<li>{_h(b.get('cast'))} cast on cured {_h(b.get('cured'))}: {_h(NO_BOND_ADVICE)}.</li>")
+        out.append("</ul>")
+    return out
+
+
+def _face_down_note(mold, layers):
+    names = [p.label for p in mold.by_kind("sheet") if p.layer in layers
+             and (p.extra or {}).get("engraved_face") == "bottom"]
+    if not names:
+        return []
+    return [f"Engraved side <b>down</b> (their top face touches the cast): {_h(', '.join(names))}."]
+
+
+def _prop_note(mold, eid):
+    p = next((x for x in mold.by_kind("prop") if (x.extra or {}).get("element") == eid), None)
+    out = ["Brush release agent on it first."]
+    if p is not None and (p.extra or {}).get("engraved_face") == "bottom":
+        out.append("This prop goes in engraved side <b>down</b>.")
+    if p is not None and (p.extra or {}).get("pull"):
+        out.append(_h(p.extra["pull"]))
+    return out
+
+
+def _prepared(m, mname, mix_ml):
+    if m is not None and m.kind == "wax":
+        return f"{_fmt(mix_ml, 1)} ml of {mname} melted"
+    if m is not None and m.kind == "plaster":
+        return f"{_fmt(mix_ml, 1)} ml of {mname} mixed, bubbles tapped out"
+    return f"{_fmt(mix_ml, 1)} ml of {mname} mixed and degassed"
+
+
+def _cast_notes(m, mname, c, stack):
+    out = []
+    if m is not None and m.kind == "wax":
+        out.append(f"{_h(mname)} is <b>melted, not mixed</b>: warm it to about 70 &deg;C (a double boiler, never "
+                   "an open flame) and pour it while fully liquid; it sets as it cools, there is nothing to degas.")
+    mix = c.get("mix_ml", 0.0)
+    least = _option(getattr(stack, "options", None), "min_batch_ml")
+    if m is not None and m.kind != "wax" and mix < least:
+        out.append(f"<b>Minimum batch:</b> mix at least {_fmt(least, 1)} ml (less does not mix in the right "
+                   f"ratio), pour only the {_fmt(mix, 2)} ml needed and discard the rest.")
+    return out
+
+
+def _fill_out_notes(inst, names):
+    out = []
+    for name in names:
+        m = inst.materials.get(name)
+        if m is not None and m.kind == "wax":
+            out.append(f"{_h(name)}: stand the part over a tray in an oven at 70-80 &deg;C (or in hot water) "
+                       "until the wax has run out, then wash the last film off with hot soapy water.")
+        elif m is not None:
+            out.append(f"{_h(name)}: soak the part in warm water until the fill has dissolved, then rinse.")
+    return out
+
+
+def _wedge_note(mold, h):
+    ws = [p for p in mold.by_kind("wedge") if (p.extra or {}).get("stack_height") == h]
+    if not ws:
+        return []
+    b = next((p for p in mold.by_kind("bracket") if (p.extra or {}).get("stack_height") == h), None)
+    rng = ""
+    if b is not None and "grip_min_mm" in b.extra:
+        rng = (f" Each clamps a stack from {_fmt(b.extra['grip_min_mm'], 1)} to {_fmt(b.extra['grip_max_mm'], 1)} mm "
+               f"(nominal {_fmt(b.extra['grip_mm'], 1)} mm): real stock is never its nominal thickness.")
+    return [f"Then drive wedge{'s' if len(ws) > 1 else ''} <b>{_h(', '.join(p.label for p in ws))}</b> in under "
+            f"the top jaw of each bracket, thin end first towards the stem, and tap until the stack is tight.{rng}"]

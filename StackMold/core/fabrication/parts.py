@@ -34,6 +34,7 @@ S = occ.lazy("solids")
 KIND_COLORS = {
     "sheet": "#c8a878", "prop": "#9aa0a8", "bracket": "#7a5a3a", "box_base": "#d9c9a3",
     "box_wall": "#d9c9a3", "fixture": "#3a9a4a", "insert": "#5a7ac0",
+    "wedge": "#7a5a3a", "box_key": "#d9c9a3",
 }
 LABEL_HEIGHTS = (5.0, 3.5, 2.5, 1.5)   # mm, tried largest first
 SMALL_TEXT = 1.8                       # mm, the second engraved line on sheets
@@ -610,7 +611,7 @@ class _Builder:
                                          f"the model comes too close to the outline there")
                     continue
                 self.slots.append({"side": name, "start": (cx, cy), "u": u, "inward": nin,
-                                   "rect": rect})
+                                   "rect": rect, "room": length - a - 2.0})
         if not self.slots:
             self.warnings.append("the mold has no brackets; clamp the stack by hand")
         self.slot_geom = unary_union([s["rect"] for s in self.slots]) if self.slots else Polygon()
@@ -635,15 +636,17 @@ class _Builder:
                 self.warnings.append(
                     f"component {cid}: the plan books layers {booked[0] + 1}-{booked[1] + 1}, its fixture "
                     f"crosses layers {fx.layers[0] + 1}-{fx.layers[1] + 1}")
+            pc = _threshold(self.o, "print_clearance")     # rule 7: printed parts need play
             for k, poly in fx.cutouts.items():
-                self.cutouts[k].append(poly)
+                self.cutouts[k].append(poly.buffer(pc, join_style=2) if pc > 0 else poly)
 
     # -- sheets --------------------------------------------------------
     def _sheets(self, parts):
         o, t, inst = self.o, self.t, self.inst
         n = len(inst.layers)
+        self.key = _key_corner(self.R, unary_union(self.cav))
         for k, layer in enumerate(inst.layers):
-            holes = self.sheet_holes[k] + self.cutouts[k]
+            holes = self.sheet_holes[k] + self.cutouts[k] + ([self.key] if self.key is not None else [])
             plain = self.R.difference(self.cav[k])
             geom = plain
             extra_holes = unary_union(holes + [self.slot_geom]) if (holes or self.slots) else Polygon()
@@ -672,7 +675,8 @@ class _Builder:
                     r_face = S.polygon_face(self.R)
                     hole_tools = [S.circle_face(x, y, r) for x, y, r in self.sheet_hole_circles[k]] + \
                         [S.polygon_face(sl["rect"]) for sl in self.slots] + \
-                        [S.polygon_face(c) for c in self.cutouts[k]]
+                        [S.polygon_face(c) for c in self.cutouts[k]] + \
+                        ([S.polygon_face(self.key)] if self.key is not None else [])
                     if islands:
                         res = S.compound(S.faces_of(S.cut(r_face, faces)) + islands)
                         res = S.cut(res, hole_tools)
@@ -761,16 +765,22 @@ class _Builder:
                 raise StackMoldError(f"the plan inserts a prop for unknown element '{eid}'",
                                      "plan the instance again")
             layer = self.inst.layers[e.layer]
-            shrink = o.kerf / 2
+            # rule 7: the prop slides into its compartment with prop_fit per
+            # side; the laser path lies kerf/2 outside it (nesting)
+            shrink = _threshold(o, "prop_fit")
             geom = _untouched(e.polygon.buffer(-shrink, join_style=2) if shrink > 0 else e.polygon)
             if geom.is_empty:
-                # a sliver narrower than the kerf: cut as drawn, the beam
+                # a sliver narrower than its fit: cut as drawn, the beam
                 # takes what it takes (the slicer has warned about it)
-                self.warnings.append(f"prop {L.prop_label(eid)} is narrower than the kerf ({o.kerf:g} mm) and is "
-                                     "cut without kerf compensation; block that sliver by hand if it burns away")
+                self.warnings.append(f"prop {L.prop_label(eid)} is narrower than twice its fit ({shrink:g} mm) and is "
+                                     "cut without clearance; block that sliver by hand if it burns away")
                 shrink = 0.0
                 geom = _untouched(e.polygon)
-            vents = self.prop_vents.get(eid, [])
+            vents = list(self.prop_vents.get(eid, []))
+            n_vents = len(vents)
+            pull, depth = _pull(self, e, geom, vents)
+            if pull is not None:
+                vents.append(pull)      # a hook hole, cut like a vent
             r = o.vent_diameter / 2
             vent_geom = unary_union([Point(x, y).buffer(r, quad_segs=16) for x, y in vents]) if vents else None
             face, exact = (None, False) if e.brep else (_flat_prop(geom, vents, r), False)
@@ -804,7 +814,8 @@ class _Builder:
                 Profile(geom, face, list(strokes or []), [], layer.z1 - layer.z0),
                 {"element": eid, "small": strokes is None, "exact": exact,
                  "engraved_face": side if strokes else None,
-                 "vents": len(vents), "blocks": m.name if m else e.material}))
+                 "vents": n_vents, "blocks": m.name if m else e.material,
+                 "depth_mm": round(depth, 3), "pull": _pull_note(pull, depth, self.t)}))
 
     # -- dissolvable fills ---------------------------------------------
     def _dissolvable(self, parts):
@@ -830,14 +841,26 @@ class _Builder:
         heights = [h for h in heights if 0 < h <= len(inst.layers)]
         self.stack_heights = heights
         w, clr = o.bracket_width, o.clearance
+        tol = _threshold(o, "stock_tolerance")
         for h in heights:
             z_top = inst.layers[h - 1].z1
+            # rule 7: real stock is t +- tol; the top jaw stands clear by the
+            # whole range and a wedge driven under it takes up what is left
+            grip = z_top - (z_base - t)
+            jaw_y = z_top + tol * grip + WEDGE_THIN
             for i, s in enumerate(self.slots):
                 x_stem = HOOK + clr / 2
-                y0, y1 = z_base - t - JAW, z_top + JAW
+                wedge = _wedge(grip, tol, s.get("room", 1e9) - x_stem - w)
+                if wedge is None:
+                    self.warnings.append(f"bracket {L.bracket_label(h, i)} has no room along the edge for its wedge: "
+                                         "shim its top jaw with card until the stack is tight")
+                    wedge = {"var": tol * grip, "h0": WEDGE_THIN, "jaw": HOOK, "grip_min": grip + tol * grip,
+                             "grip_max": grip + tol * grip}
+                y0, y1 = z_base - t - JAW, jaw_y + JAW
+                x_tip = x_stem + w + wedge["jaw"]
                 prof = unary_union([box(x_stem, y0, x_stem + w, y1),
                                     box(x_stem + w - 0.001, y0, x_stem + w + HOOK, z_base - t),
-                                    box(x_stem + w - 0.001, z_top, x_stem + w + HOOK, y1)])
+                                    box(x_stem + w - 0.001, jaw_y, x_tip, y1)])
                 prof = _largest(prof.simplify(0.0005))
                 face = FlatFace.of(prof)
                 u = (float(s["u"][0]), float(s["u"][1]), 0.0)
@@ -854,7 +877,22 @@ class _Builder:
                     L.bracket_id(h, i), "bracket", label, None, None, KIND_COLORS["bracket"], solid,
                     Profile(prof, face, list(strokes or []), [], t),
                     {"stack_height": h, "side": s["side"], "small": strokes is None,
-                     "grip_mm": round(z_top - (z_base - t), 6)}))
+                     "grip_mm": round(z_top - (z_base - t), 6),
+                     "grip_min_mm": round(wedge["grip_min"], 6), "grip_max_mm": round(wedge["grip_max"], 6)}))
+                if "length" not in wedge:
+                    continue
+                # the wedge, drawn where it sits on a stack of nominal stock
+                xs = x_tip - wedge["length"] * wedge["var"] / (wedge["h1"] - wedge["h0"])
+                wp = Polygon([(xs, z_top), (xs + wedge["length"], z_top),
+                              (xs + wedge["length"], z_top + wedge["h1"]), (xs, z_top + wedge["h0"])])
+                wid = "W" + L.bracket_id(h, i)[1:]
+                ws, _ = place_label(wp, wid, heights=(2.5, 1.5))
+                parts.append(MoldPart(
+                    wid, "wedge", wid, None, None, KIND_COLORS["bracket"],
+                    Deferred("plate", FlatFace.of(wp), t, origin, u, v),
+                    Profile(wp, FlatFace.of(wp), list(ws or []), [], t),
+                    {"stack_height": h, "bracket": L.bracket_id(h, i), "small": ws is None,
+                     "thin_mm": wedge["h0"], "thick_mm": wedge["h1"], "length_mm": wedge["length"]}))
 
     # -- alignment box -------------------------------------------------
     def _box(self, parts):
@@ -892,6 +930,13 @@ class _Builder:
             "left": ((1, 2), "yz", X0, t),
             "right": ((1, 2), "yz", X1, -t),
         }
+        # rule 7: a post in the keyed corner; a sheet fits past it one way only
+        # 0.5 mm off the walls: an edge of the base's hole on the line where
+        # its finger joints end would pinch the plate
+        kx, ky = X0 + t + 0.5, Y0 + t + 0.5
+        kw = min(KEY_POST[0], KEY - 2.5 - t - c)
+        key_post = box(kx, ky, kx + kw, ky + t) if (getattr(self, "key", None) is not None
+                                                    and kw >= 2.0) else None
         for panel in L.BOX_PANELS:
             sl = slabs[panel]
             (ia, ib), plane, at, thick = frames[panel]
@@ -905,6 +950,8 @@ class _Builder:
             prof = rect.difference(unary_union(lost)) if lost else rect
             if panel == "base" and self.slots:
                 prof = prof.difference(self.slot_geom)
+            if panel == "base" and key_post is not None:
+                prof = prof.difference(key_post)      # the key post stands through the base
             # on a micrometre grid: a finger cell a rounding error inside the
             # edge would be a hole touching the outline, an invalid face
             prof = _largest(shapely.set_precision(prof, 1e-6))
@@ -918,6 +965,14 @@ class _Builder:
                 KIND_COLORS["box_base" if panel == "base" else "box_wall"], solid,
                 Profile(prof, face, list(strokes or []), [], t),
                 {"panel": panel, "small": strokes is None}))
+        if key_post is not None:
+            prof = box(kx, z_base - t, kx + kw, zt)
+            strokes, _ = place_label(prof, "KEY", heights=(2.5, 1.5))
+            parts.append(MoldPart(
+                "BOX_KEY", "box_key", "KEY", None, None, KIND_COLORS["box_wall"],
+                Deferred(_axis_plate, prof, "xz", ky, t),
+                Profile(prof, FlatFace.of(prof), list(strokes or []), [], t),
+                {"small": strokes is None, "corner": "front left"}))
         self.box_inner = (X1 - X0 - 2 * t, Y1 - Y0 - 2 * t, zt - z_base)
 
     # -- fixture parts -------------------------------------------------
@@ -999,6 +1054,93 @@ def _untouched(geom):
     if geom.is_empty:
         return geom
     return geom.buffer(-PINCH, join_style=2).buffer(PINCH, join_style=2)
+
+
+KEY = 10.0        # mm, legs of the corner cut that keys every sheet into the box
+KEY_POST = (5.0, 3.0)   # mm, the post standing in that corner of the box (x, y)
+
+
+WEDGE_TAPER = 8.0    # length per mm of rise: about 7 degrees, a wedge that stays put once driven
+WEDGE_THIN = 1.5     # mm, the wedge's thin end
+
+
+def _wedge(grip, tol, room=1e9):
+    """The wedge of a bracket gripping a stack of nominal height `grip`
+    whose real height is grip * (1 +- tol): its thin and thick ends, its
+    length, the top jaw's reach that lets it in without meeting the stem,
+    and the stack heights it clamps. `room`: mm along the edge beyond the
+    stem that jaw and wedge may take; None when a wedge steeper than 1:2
+    would be needed to fit."""
+    var = tol * grip
+    h0 = WEDGE_THIN
+    h1 = h0 + 2 * var + 0.5
+    d = h1 - h0
+    length = min(max(15.0, WEDGE_TAPER * d), (room - 2.0) / (1.0 + var / d))
+    if length < 2.0 * d or length < 8.0:
+        return None
+    jaw = max(HOOK, length * (2 * var) / d + 2.0)
+    # the jaw stands h0 + var above the nominal stack: on the tallest stack
+    # the thin end just enters; driven until it meets the stem, the wedge
+    # fills h0 + rise under the jaw tip, for the lowest
+    rise = min(h1 - h0, (h1 - h0) * jaw / length)
+    return {"var": var, "h0": h0, "h1": h1, "length": length, "jaw": jaw,
+            "grip_min": grip + var - rise, "grip_max": grip + var}
+
+
+def _threshold(o, name):
+    from ..castability import THRESHOLDS
+    return float(getattr(o, name, THRESHOLDS[name]))
+
+
+def _key_corner(R, cavity):
+    """The triangle cut off the outline's lower-left corner of every sheet:
+    a post in that corner of the box then lets a sheet in one way only
+    (turned 180 degrees, or face down without being cut mirrored, its
+    uncut corner meets the post). None when the corner is not free."""
+    minx, miny, _, _ = R.bounds
+    tri = Polygon([(minx - 1.0, miny - 1.0), (minx + KEY, miny - 1.0), (minx - 1.0, miny + KEY)])
+    cut = tri.intersection(R)
+    if cut.is_empty or cut.area < 1.0 or (cavity is not None and not cavity.is_empty
+                                          and cut.buffer(1.0).intersects(cavity)):
+        return None
+    return tri
+
+
+def _pull(builder, e, geom, vents):
+    """(hook hole (x, y) or None, depth): a prop whose top lies deeper than
+    its own thickness below the top of the stack when it comes out gets a
+    hook hole, where the layer below is sheet (no cast can rise into it)
+    and clear of its vents and edges."""
+    inst, t = builder.inst, builder.t
+    layer = inst.layers[e.layer]
+    heights = [st.h_before for st in builder.history
+               if st.step.get("op") == "remove_prop" and st.step.get("element") == e.id]
+    depth = max((inst.layers[h - 1].z1 - layer.z1 for h in heights if 0 < h <= len(inst.layers)), default=0.0)
+    if depth <= (layer.z1 - layer.z0) + 1e-6:
+        return None, depth
+    r = builder.o.vent_diameter / 2
+    spot = geom.buffer(-(r + 1.0), join_style=2)
+    # what is liquid right below the prop while it is in would rise into the hole
+    below = [builder.emap[x].polygon for st in builder.history
+             if st.step.get("op") == "cast" and st.before.get(e.id) == "prop"
+             for x in st.step.get("elements", []) if x in builder.emap and builder.emap[x].layer == e.layer - 1]
+    if below:
+        spot = spot.difference(unary_union(below).buffer(r + 1.0))
+    for x, y in vents:
+        spot = spot.difference(Point(x, y).buffer(2 * r + 1.0))
+    if spot.is_empty:
+        return None, depth
+    c = polylabel(_largest(spot), tolerance=0.1)
+    return (round(c.x, 4), round(c.y, 4)), depth
+
+
+def _pull_note(pull, depth, t):
+    if depth <= t + 1e-6:
+        return ""
+    if pull is not None:
+        return (f"It sits {depth:.0f} mm deep: lift it out with a wire hook through its hook hole "
+                f"(at {pull[0]:.1f}, {pull[1]:.1f}).")
+    return (f"It sits {depth:.0f} mm deep: fold a strip of tape over its top face as a pull tab before it goes in.")
 
 
 def _face_strokes(strokes, lbox, side):
