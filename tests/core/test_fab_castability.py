@@ -162,6 +162,20 @@ def test_rule7_a_sheet_fits_the_box_one_way_only(slab):
         assert affinity.scale(g, -1, 1, origin=(cx, cy)).intersects(foot), p.id  # turned over: does not
 
 
+def test_sprues_are_cut_through_the_sheets_they_cross():
+    plan, lay = _slab_plan()
+    plan.extra["sprues"] = [{"id": "sp1", "cast": 0, "xy": [70.0, 30.0], "diameter": 4.0, "layers": [1, 2]}]
+    mold = P.make_parts(plan, lay, Options())
+    hole = Point(70, 30).buffer(1.9)
+    for k in range(3):       # layer 3 is the slab's cavity there
+        sheet = unary_union([p.profile.geom for p in mold.sheets_of_layer(k)])
+        assert sheet.intersects(hole) == (k == 0), k
+        flat = [c for p in mold.sheets_of_layer(k) for _, cs in p.profile.flat.pieces for c in cs] \
+            if all(p.profile.flat is not None for p in mold.sheets_of_layer(k)) else []
+        if k in (1, 2) and flat:
+            assert (70.0, 30.0, 2.0) in flat          # a true circle for the laser
+
+
 # ---------------------------------------------------------------- rule 8
 
 def _silicone_on_resin():

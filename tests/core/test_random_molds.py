@@ -12,7 +12,7 @@ import random
 import numpy as np
 import pytest
 
-from StackMold.core import pipeline
+from StackMold.core import pipeline, readback
 from StackMold.core.errors import StackMoldError
 from StackMold.core.occ import solids as S
 
@@ -68,6 +68,8 @@ def test_random_mold_parts_are_valid_solids(seed, tmp_path):
         assert exc.cause and exc.fix
         return
     assert pipeline.verify(plan).ok
+    back = readback.check_build(str(tmp_path / "out"), plan)     # the files say what the plan says
+    assert back.ok, back.describe()
     for p in mold.laser_parts():
         assert S.is_closed_solid(p.shape), p.id
         area = p.profile.flat.area if p.profile.flat is not None else S.area(p.profile.face)
@@ -104,5 +106,7 @@ def test_random_exact_molds_build(seed, tmp_path):
     mold = pipeline.make_parts(plan, layered, o)
     res = pipeline.write_outputs(mold, plan, o, str(tmp_path / "out"), step=False)
     assert res.report["laser"]["stock_sheets"] >= 1
+    back = readback.check_build(res.out_dir, plan)
+    assert back.ok, back.describe()
     for p in mold.laser_parts():
         assert S.is_closed_solid(p.shape), p.id

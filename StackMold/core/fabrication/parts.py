@@ -560,6 +560,38 @@ class _Builder:
             else:
                 self.prop_vents.setdefault(ref, []).append((pt.x, pt.y))
 
+    # -- sprues (rule 2) ------------------------------------------------
+    def _sprues(self):
+        """Pour holes the plan declares (`sprues`: id, cast, xy, diameter,
+        layers [first, last]): a round hole in every sheet they cross, or
+        in the prop standing there at that cast; the pour fills them and
+        they are trimmed at demold like the vents."""
+        # a plan read back from its file keeps unknown top-level keys on the instance
+        sprues = ((getattr(self.plan, "extra", None) or {}).get("sprues")
+                  or (getattr(self.inst, "extra", None) or {}).get("sprues") or [])
+        casts = [st for st in self.history if st.step.get("op") == "cast"]
+        self.sprues = []
+        for sp in sprues:
+            try:
+                x, y = (float(v) for v in sp["xy"])
+                r = float(sp["diameter"]) / 2
+                first, last = (int(v) for v in sp["layers"])
+            except (KeyError, TypeError, ValueError):
+                raise StackMoldError(f"sprue {sp.get('id', '?') if isinstance(sp, dict) else sp!r} lacks xy, "
+                                     "diameter or layers", "plan the instance again") from None
+            ci = sp.get("cast")
+            state = casts[ci].before if isinstance(ci, int) and 0 <= ci < len(casts) else {}
+            pt = Point(x, y)
+            circle = pt.buffer(r, quad_segs=16)
+            for k in range(max(0, first), min(last, len(self.inst.layers) - 1) + 1):
+                hit = next((e for e in self.inst.layers[k].elements if e.polygon.contains(pt)), None)
+                if hit is not None and state.get(hit.id) == "prop":
+                    self.prop_vents.setdefault(hit.id, []).append((x, y))
+                elif not self.cav[k].contains(pt):
+                    self.sheet_holes[k].append(circle)
+                    self.sheet_hole_circles[k].append((x, y, r))
+            self.sprues.append(dict(sp))
+
     # -- bracket slots -------------------------------------------------
     def _slots(self):
         o, t = self.o, self.t
@@ -1021,6 +1053,7 @@ class _Builder:
         n = len(self.inst.layers)
         p.stage("parts", total=n)
         self._vents()
+        self._sprues()
         self._fixtures()
         self._slots()
         parts = []
