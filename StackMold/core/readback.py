@@ -348,6 +348,8 @@ def check_build(folder, plan=None):
             if e is None:
                 continue
             want = e.polygon.buffer(-prop_fit, join_style=2) if prop_fit > 0 else e.polygon
+            if want.is_empty:
+                want = e.polygon      # narrower than twice its fit: cut as drawn (the build warns)
             outer = unary_union([Polygon(g.exterior) for g in _polys(mat)])
             want_outer = unary_union([Polygon(g.exterior) for g in _polys(want)])
             diff = outer.symmetric_difference(want_outer).area

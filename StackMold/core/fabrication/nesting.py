@@ -18,7 +18,7 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from ..errors import ParameterError
-from ..segments import arc_sweep, loop_gaps, loops_region
+from ..segments import arc_sweep, loop_gaps
 from .. import occ
 
 S = occ.lazy("solids")
@@ -142,17 +142,16 @@ def part_paths(part, kerf):
             if wires is None:
                 loops = None
                 break
-            for w in wires:
-                segs = S.wire_segments(w)
-                if segs:
-                    loops.append(segs)
+            got = [segs for segs in (S.wire_segments(w) for w in wires) if segs]
+            if not _offset_follows(rest, got, d):
+                # OCCT's offset can drop edges (a corner rounded to exactly the
+                # offset distance collapses) and leave an arc closed by a chord:
+                # cut the polygon rather than a piece of the part
+                loops = None
+                break
+            loops.extend(got)
             # material grows by d: a round hole shrinks on its own, a circle
             loops.extend([("circle", c, r - d)] for c, r in round_holes if r - d > 1e-6)
-        if loops is not None and not _loops_follow(loops, prof.geom, d):
-            # OCCT's offset can drop edges (a corner rounded to exactly the
-            # offset distance collapses) and leave an arc closed by a chord:
-            # cut the polygon rather than a piece of the part
-            loops = None
     if loops is None:
         geom = prof.geom.buffer(d, join_style=1, quad_segs=8) if d > 0 else prof.geom
         loops = []
@@ -198,31 +197,16 @@ def mirrored(paths):
                       [[_mx(p) for p in pl] for pl in paths.engrave], (-b[2], b[1], -b[0], b[3]), "bottom")
 
 
-def path_deviation(loops, geom, d):
-    """mm^2 of material the loops cut wrongly: the area between the region
-    they bound and `geom` grown by d (the beam runs d outside the part)."""
-    region = loops_region(loops)
-    want = geom.buffer(d, join_style=1, quad_segs=8) if d > 0 else geom
-    try:
-        return region.symmetric_difference(want).area
-    except Exception:
-        return float("inf")
-
-
-def path_tolerance(geom, d):
-    """The area the loops may differ from the part by: a 0.1 mm band along
-    its outline (the chordal tolerance of the polygon plus the mitre of
-    the beam) and 0.5 % of its area."""
-    return 0.1 * (geom.length + 8 * math.pi * d) + 0.005 * geom.area + 1e-3
-
-
-def _loops_follow(loops, geom, d):
-    """Every loop closed and the loops bounding `geom` grown by d."""
-    if any(loop_gaps(lp, 1e-3) for lp in loops):
+def _offset_follows(face, loops, d):
+    """Whether the offset loops of `face` are closed and bound its area
+    grown by d along its outline (within a 0.1 mm band and 0.5 %)."""
+    if not loops or any(loop_gaps(lp, 1e-3) for lp in loops):
         return False
-    if geom is None or geom.is_empty:
-        return True
-    return path_deviation(loops, geom, d) <= path_tolerance(geom, d)
+    areas = sorted((abs(_loop_area(lp)) for lp in loops), reverse=True)
+    got = areas[0] - sum(areas[1:])
+    per = S.perimeter(face)
+    want = S.area(face) + d * per
+    return abs(got - want) <= 0.1 * per + 0.005 * abs(want) + 1e-3
 
 
 def _transform(paths, rotated, dx, dy):
