@@ -23,14 +23,17 @@ KINDS = {
     "sheet": ("Sheets", "Sheet"),
     "prop": ("Props", "Prop"),
     "bracket": ("Brackets", "Bracket"),
+    "wedge": ("Brackets", "Wedge"),
     "box_base": ("Box", "BoxPanel"),
+    "box_key": ("Box", "BoxKey"),
     "box_wall": ("Box", "BoxPanel"),
     "insert": ("Inserts", "Insert"),
     "dissolvable": ("Fills", "Fill"),
 }
 OTHER = ("Parts", "MoldPart")
 GROUP_ROLES = ("Sheets", "Props", "Brackets", "Box", "Fixtures", "Inserts", "Fills", "Preview")
-ICONS = {"sheet": "Sheet", "prop": "Prop", "bracket": "Bracket", "box_base": "Box", "box_wall": "Box",
+ICONS = {"sheet": "Sheet", "prop": "Prop", "bracket": "Bracket", "wedge": "Bracket", "box_base": "Box",
+         "box_wall": "Box", "box_key": "Box",
          "insert": "Insert", "dissolvable": "Fill", "fixture": "Fixture", "preview": "Preview"}
 
 # Fixture dimension properties -> ComponentSpec.dims keys of the component
@@ -211,7 +214,7 @@ def _describe(obj, part):
     values = {"PartId": part.id, "Kind": part.kind, "Layer": -1 if part.layer is None else int(part.layer),
               "Material": part.material or "", "Color": part.color or "#c8b48c",
               "ElementId": str(part.extra.get("element") or (part.label if part.kind == "prop" else "")),
-              "StackHeight": int(part.extra.get("stack_height", -1) if part.kind == "bracket" else -1)}
+              "StackHeight": int(part.extra.get("stack_height", -1) if part.kind in ("bracket", "wedge") else -1)}
     for k, v in values.items():
         if getattr(obj, k) != v:
             setattr(obj, k, v)

@@ -126,7 +126,7 @@ class StepPlayer:
             return 0 <= o.Layer < st.height
         if kind == "prop":
             return (o.ElementId or o.Label) in st.props
-        if kind == "bracket":
+        if kind in ("bracket", "wedge"):
             # Clamps go on while something is liquid, sized to the stack.
             return bool(st.liquid) and o.StackHeight in (-1, st.height)
         if kind == "dissolvable":

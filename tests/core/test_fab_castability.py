@@ -70,6 +70,8 @@ def test_rule6_engraving_only_on_faces_that_touch_no_cast(slab, tmp_path):
     inst = plan.instance
     for p in mold.by_kind("sheet", "prop"):
         assert _on_cast(p, inst, p.profile.engrave + p.profile.perforate) == 0.0, p.id
+    base = mold.part("BOX_BASE")          # the first cast stands on it
+    assert sum(ln.intersection(inst.cavity(0).buffer(0.95)).length for ln in base.profile.engrave) == 0.0
     # sheet 2 lies under the slab: it is engraved underneath, and the files say so
     s1 = mold.part("S02")
     assert s1.extra["engraved_face"] == "bottom" and s1.profile.engrave

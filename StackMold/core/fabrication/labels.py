@@ -78,7 +78,7 @@ def _safe(text):
 KIND_NAMES = {
     "sheet": "sheet", "prop": "prop", "bracket": "bracket", "box_base": "box base",
     "box_wall": "box wall", "fixture": "fixture", "insert": "insert",
-    "dissolvable": "dissolvable fill",
+    "dissolvable": "dissolvable fill", "wedge": "wedge", "box_key": "box key post",
 }
 
 
@@ -93,6 +93,8 @@ def part_name(part):
         return f"{kind} {part.extra.get('element', part.label)} (layer {part.layer})"
     if part.kind == "bracket":
         return f"bracket {part.label} (stack of {part.extra.get('stack_height')} sheets)"
+    if part.kind == "wedge":
+        return f"wedge {part.label} (for bracket {part.extra.get('bracket')})"
     return f"{kind} {part.label}"
 
 

@@ -991,6 +991,10 @@ class _Builder:
             face = FlatFace.of(prof)     # the flat profile the laser cuts
             label = L.box_label(panel)
             inner = prof.buffer(-t - 1.0, join_style=2)
+            if panel == "base" and not inner.is_empty:
+                # rule 6: the first cast stands on the base: label it beside the cavity
+                free = inner.difference(self.cav[0].buffer(L.ENGRAVE_MARGIN))
+                inner = free if not free.is_empty else inner
             strokes, _ = place_label(inner if not inner.is_empty else prof, label)
             parts.append(MoldPart(
                 L.box_id(panel), "box_base" if panel == "base" else "box_wall", label, None, None,
