@@ -1,10 +1,13 @@
 """Every physical part of the mold as an exact solid in the mold frame,
 with the flat profile the laser cuts (or None for printed/cast parts).
 
-Sheets S_k = R - C_k (minus vents, bracket slots and fixture cut-outs),
-one part per piece; props (element shrunk by kerf/2); dissolvable fills;
-brackets (C-clamps sized to each cast's stack); the finger-jointed
-alignment box; fixtures for embedded components.
+Sheets S_k = R - C_k (minus vents, sprues, bracket slots, fixture
+cut-outs with their print clearance and the key corner), one part per
+piece, engraved on the face that touches no cast; props (element shrunk
+by prop_fit, with a hook hole when they sit deep); dissolvable fills;
+brackets (C-clamps sized to each cast's stack, with a wedge that takes up
+the stock tolerance); the finger-jointed alignment box with its key post;
+fixtures for embedded components.
 
 Profiles live in the part's own flat frame: sheets and props in mold xy,
 vertical plates (box walls, brackets) in their plate coordinates. The

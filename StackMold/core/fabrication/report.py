@@ -18,6 +18,7 @@ PIERCE_S = 0.5            # s per closed contour (and per perforation dash)
 MINUTES = {               # minutes at the bench per step
     "add_sheet": 1.0, "remove_sheet": 1.0, "insert_prop": 1.0, "remove_prop": 1.5,
     "cast": 10.0, "insert_component": 3.0, "insert_fixture": 3.0, "demold": 20.0,
+    "seal": 40.0,           # brush a barrier coat on, two coats, let it dry
 }
 DIGITS = 3
 
