@@ -31,6 +31,8 @@ class Material:
         d.pop("name")
         for k in ("density_g_per_ml", "pot_life_minutes", "cure_minutes"):
             d[k] = float(d[k])   # one spelling, so files round-trip byte for byte
+        for k in ("inhibited_by", "no_bond"):
+            d[k] = list(d[k])    # JSON and TOML lists
         return d
 
     @classmethod
