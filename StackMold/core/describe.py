@@ -80,4 +80,8 @@ def describe_plan(plan: Plan):
                      + (f"; search {sm['search_ms']:.0f} ms" if isinstance(sm.get("search_ms"), (int, float)) else ""))
         if sm.get("fallback"):
             lines.append("The search did not finish: this is the layer-group fallback plan.")
+        bonds = sorted({(b.get("cast"), b.get("cured")) for b in sm.get("no_bond") or [] if isinstance(b, dict)})
+        if bonds:
+            lines.append("Joints that do not bond (prime or key them, see the manual): "
+                         + "; ".join(f"{m} on cured {n}" for m, n in bonds))
     return "\n".join(lines)
