@@ -274,3 +274,16 @@ def test_a_prop_whose_offset_drops_edges_is_still_cut_whole():
     got = loops_region(pp.cut)
     want = prof.geom.buffer(0.05)
     assert got.symmetric_difference(want).area < 0.02 * want.area
+
+
+def test_a_prop_shrunk_with_sharp_inner_corners_is_cut_with_its_arcs():
+    face = S.faces_from_brep(open(E29).read())[0]
+    geom = loops_region(S.face_loops(face)).buffer(0)
+    off = P._shrunk_face(face, 0.05)
+    assert off is not None
+    prof = P.Profile(geom.buffer(-0.05, join_style=2), off)
+    part = type("Part", (), {"profile": prof, "extra": {}, "id": "P_e29"})()
+    pp = nesting.part_paths(part, 0.1)
+    assert any(s[0] == "arc" for lp in pp.cut for s in lp)          # exact, not a polygon
+    got = loops_region(pp.cut)
+    assert got.symmetric_difference(geom).area < 0.02 * geom.area   # back on the compartment's outline

@@ -822,8 +822,8 @@ class _Builder:
             if e.brep:
                 face, exact = _element_face(e), True
                 if shrink > 0:
-                    off = S.offset_face(S.faces_of(_face(face))[0], -shrink) \
-                        if len(S.faces_of(_face(face))) == 1 else None
+                    fs = S.faces_of(_face(face))
+                    off = _shrunk_face(fs[0], shrink) if len(fs) == 1 else None
                     face = off if off is not None else S.polygon_face(_largest(geom))
                     exact = exact and off is not None
                 if vents:
@@ -1181,6 +1181,21 @@ def _pull_note(pull, depth, t):
         return (f"It sits {depth:.0f} mm deep: lift it out with a wire hook through its hook hole "
                 f"(at {pull[0]:.1f}, {pull[1]:.1f}).")
     return (f"It sits {depth:.0f} mm deep: fold a strip of tape over its top face as a pull tab before it goes in.")
+
+
+def _shrunk_face(f, d):
+    """The exact face shrunk by d, checked by its area (the outline moved
+    in by d): first with sharp inner corners, since a corner rounded to
+    exactly the beam's offset collapses when the laser path grows it back
+    (turtle P_e29 was cut as an arc and a chord), then rounded. None when
+    OCCT gets neither right."""
+    per = S.perimeter(f)
+    want = S.area(f) - d * per
+    for sharp in (True, False):
+        off = S.offset_face(f, -d, sharp=sharp)
+        if off is not None and abs(S.area(off) - want) <= 0.1 * per + 0.005 * abs(want):
+            return off
+    return None
 
 
 def _face_strokes(strokes, lbox, side):

@@ -391,14 +391,15 @@ def without_round_holes(face):
     return face_from_wires(face, outer, keep), round_
 
 
-def offset_face_wires(face, distance):
+def offset_face_wires(face, distance, sharp=False):
     """Wires of the face offset by `distance` in its plane (>0 grows the
     material: outlines out, holes in), corners of the grown side rounded
-    as the beam rounds them. None when OCCT cannot do it."""
+    as the beam rounds them (sharp: extended until they meet). None when
+    OCCT cannot do it."""
     if abs(distance) < 1e-12:
         return [TopoDS.Wire_s(w) for w in _wires(face)]
     try:
-        mo = BRepOffsetAPI_MakeOffset(face, GeomAbs_Arc)
+        mo = BRepOffsetAPI_MakeOffset(face, GeomAbs_Intersection if sharp else GeomAbs_Arc)
         mo.Perform(distance)
         if not mo.IsDone():
             return None
@@ -446,9 +447,9 @@ def straight_rings(face):
     return out, holes, circles
 
 
-def offset_face(face, distance):
+def offset_face(face, distance, sharp=False):
     """The face offset in its plane as a face (outer wire + holes), or None."""
-    wires = offset_face_wires(face, distance)
+    wires = offset_face_wires(face, distance, sharp)
     if not wires:
         return None
     try:
