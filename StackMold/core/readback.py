@@ -375,7 +375,7 @@ def check_build(folder, plan=None):
                              f"the sheet of layer {k} lacks {missing - allowed:.1f} mm2 that is neither cavity nor a hole: "
                              "the cast would flood there"))
 
-    _check_step(folder, files, records, res)
+    _check_step(folder, files, records, res, report.get("laser", {}).get("stock_thickness_mm"))
     _check_stl(folder, files, res)
     return res
 
@@ -426,7 +426,7 @@ def engraving_on_cast(folder, plan=None):
     return out
 
 
-def _check_step(folder, files, records, res):
+def _check_step(folder, files, records, res, thickness=None):
     if "mold.step" not in files:
         res.skipped.append("STEP parts: the build wrote no mold.step (--no-step)")
         return
@@ -449,6 +449,12 @@ def _check_step(folder, files, records, res):
         if not S.is_closed_solid(shape):
             nf = len(S.faces_of(shape))
             res.problems.append(Finding(pid, "mold.step", f"is not a valid closed solid ({nf} loose faces)"))
+        elif "area_mm2" in r and thickness:
+            # the STEP part is the part the laser cuts: its plate, stock thick
+            vol, flat = S.volume(shape), r["area_mm2"] * thickness
+            if abs(vol - flat) > 0.02 * flat + 1.0:
+                res.problems.append(Finding(pid, "mold.step", f"is {vol:.0f} mm3, the laser part {flat:.0f} mm3 "
+                                                              f"({r['area_mm2']:.1f} mm2 x {thickness:g} mm)"))
         want = (r.get("color") or "").lower()
         if color is None:
             res.problems.append(Finding(pid, "mold.step", f"carries no colour (should be {want})"))

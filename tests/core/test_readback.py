@@ -127,3 +127,16 @@ def test_an_open_stl_is_named(copy, capsys):
 def test_not_a_build_folder(tmp_path, capsys):
     code, out = _verify(str(tmp_path), capsys)
     assert code == 2 and "not a build folder" in out
+
+
+def test_a_step_part_that_is_not_its_laser_part_is_named(copy, capsys):
+    from StackMold.core.occ import export as X
+    folder, mold = copy
+    from StackMold.core.occ import solids as S
+    sheet = next(p for p in mold.parts if p.kind == "sheet")
+    block = S.box_solid(0, 0, 0, 10, 10, 3)          # a valid solid, but not the sheet
+    items = [(p.id, block if p is sheet else p.shape, p.color) for p in mold.parts]
+    X.write_step(items, os.path.join(folder, "mold.step"))
+    code, out = _verify(folder, capsys)
+    assert code == 1
+    assert f"{sheet.id} (mold.step): is " in out and "the laser part" in out
