@@ -61,6 +61,9 @@ def step_lines(plan: Plan):
             out.append(f"Place component {s.get('id')}{kind} in its fixture")
         elif op == "demold":
             out.append("Demold: lift the stack out of the box and break the sheets away along the grid lines")
+        elif op == "seal":
+            itf = list(s.get("interface") or ["?", "?"]) + ["?", "?"]
+            out.append(f"Seal the cured {itf[0]} where {itf[1]} will touch it: {s.get('product', 'a barrier coat')}")
         else:
             out.append(f"{op}")
     return out
@@ -80,4 +83,8 @@ def describe_plan(plan: Plan):
                      + (f"; search {sm['search_ms']:.0f} ms" if isinstance(sm.get("search_ms"), (int, float)) else ""))
         if sm.get("fallback"):
             lines.append("The search did not finish: this is the layer-group fallback plan.")
+        bonds = sorted({(b.get("cast"), b.get("cured")) for b in sm.get("no_bond") or [] if isinstance(b, dict)})
+        if bonds:
+            lines.append("Joints that do not bond (prime or key them, see the manual): "
+                         + "; ".join(f"{m} on cured {n}" for m, n in bonds))
     return "\n".join(lines)

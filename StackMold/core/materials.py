@@ -19,12 +19,20 @@ class Material:
     dissolvable: bool = False
     shore: str = ""           # hardness, where the maker states one
     description: str = ""
+    # what does not mix (castability rule 8); each entry names a material,
+    # a kind (silicone, resin...) or a cure system (platinum, tin, ...)
+    cure_system: str = ""     # platinum, tin, polyurethane, epoxy, gypsum, wax
+    inhibited_by: tuple = ()  # cured materials that stop this one curing where it touches them
+    no_bond: tuple = ()       # cured materials this one does not stick to
+    seal: str = ""            # barrier coat to brush on an inhibiting surface before casting this
 
     def to_json(self):
         d = asdict(self)
         d.pop("name")
         for k in ("density_g_per_ml", "pot_life_minutes", "cure_minutes"):
             d[k] = float(d[k])   # one spelling, so files round-trip byte for byte
+        for k in ("inhibited_by", "no_bond"):
+            d[k] = list(d[k])    # JSON and TOML lists
         return d
 
     @classmethod
@@ -35,10 +43,16 @@ class Material:
         from .validate import material_fields
         f = material_fields(name, d, strict=strict)
         defaults = dict(kind="resin", color="#808080", density_g_per_ml=1.1, pot_life_minutes=20.0,
-                        cure_minutes=240.0, dissolvable=False, shore="", description="")
+                        cure_minutes=240.0, dissolvable=False, shore="", description="", cure_system="",
+                        inhibited_by=(), no_bond=(), seal="")
         fields = dict(defaults, **{k: f[k] for k in defaults if k in f})
         fields["color"] = _color(fields["color"], name)
         return cls(name=name, **fields)
+
+
+def matches(m, entries):
+    """Whether material m is named in `entries` by its name, kind or cure system."""
+    return any(x in (m.name, m.kind, m.cure_system) for x in entries if x)
 
 
 def _color(c, name):
@@ -63,7 +77,39 @@ _BUILTIN = [
     ("beeswax", "wax", "#e0c060", 0.96, 5, 30, True, "", "beeswax: dissolvable fill, melted out after demolding"),
 ]
 
-BUILTIN = {row[0]: Material(*row) for row in _BUILTIN}
+# Rule 8 data of the built-in materials: cure system, inhibitors, no-bond
+# partners and the barrier coat. Platinum silicones do not cure against
+# tin-cure silicone, latex, sulphur clays and polyurethane (its amine and tin
+# catalysts); polyurethane foams and stays tacky on damp gypsum; silicone
+# sticks to nothing but fresh silicone of its own kind without a primer.
+_PT_SEAL = ("two thin coats of clear acrylic lacquer (or a PVA barrier coat) brushed on the cured surface, "
+            "30 min dry between and after coats")
+_COMPAT = {
+    "resin": dict(cure_system="polyurethane", inhibited_by=("gypsum",), no_bond=("silicone", "wax"),
+                  seal="two coats of shellac on the cured plaster, 1 h dry"),
+    "silicone": dict(cure_system="platinum", inhibited_by=("tin", "polyurethane", "latex", "sulphur"),
+                     no_bond=("silicone", "wax", "resin", "plaster"), seal=_PT_SEAL),
+    "plaster": dict(cure_system="gypsum", no_bond=("silicone", "wax")),
+    "wax": dict(cure_system="wax"),
+}
+_EPOXY = dict(cure_system="epoxy", inhibited_by=(), no_bond=("silicone", "wax"))
+
+BUILTIN = {row[0]: Material(*row, **(_EPOXY if row[0] == "resin_clear" else _COMPAT.get(row[1], {})))
+           for row in _BUILTIN}
+
+# The sheet stock the mold is cut from: what it needs before the first cast
+# (castability rule 9). Porous stock is sealed (or the cast soaks in and
+# locks the sheet to the part), every stock gets a release agent.
+SHEET_STOCK = {
+    "plywood": {"density_g_per_ml": 0.6, "porous": True,
+                "seal": "two coats of shellac or acrylic lacquer on every face and cut edge, 1 h dry",
+                "release": "a thin film of paste wax (or a spray release for silicone) on every face that meets a cast"},
+    "mdf": {"density_g_per_ml": 0.75, "porous": True,
+            "seal": "three coats of shellac on every face and cut edge (MDF edges drink), 1 h dry",
+            "release": "a thin film of paste wax (or a spray release for silicone) on every face that meets a cast"},
+    "acrylic": {"density_g_per_ml": 1.19, "porous": False, "seal": "",
+                "release": "a spray release agent (resin and plaster stick to acrylic)"},
+}
 
 
 class MaterialLibrary:

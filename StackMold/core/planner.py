@@ -1058,7 +1058,10 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
     }
     if note:
         summary["note"] = note
-    out = Plan(instance, steps, summary)
+    from . import compat      # rule 8: seal steps on interfaces that inhibit a cure
+    # seals first: sprues and vents name their casts by step index
+    out = compat.with_seals(Plan(instance, steps, summary))
+    summary = out.summary
     # mold-model/2: sprues, vents, thresholds and small casts on the plan
     if _castability.annotate(out, th, vent_diameter=vent_diameter, spillage=spillage):
         # no plan keeps every castability rule: this one is a mold-model/1 fallback

@@ -161,6 +161,7 @@ MATERIAL_FIELDS = {
     "dissolvable": (bool, False, None, None),
     "shore": (str, False, None, None),
     "description": (str, False, None, None),
+    "cure_system": (str, False, None, None),
     "inhibited_by": (list, False, None, None),
     "no_bond": (list, False, None, None),
     "seal": (str, False, None, None),
@@ -201,8 +202,10 @@ def material_fields(name, d, strict=True, known=MATERIAL_FIELDS):
             else:
                 out[key] = v
         elif typ is list:
-            if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
-                bad.append(f"'{key}' = {v!r} is not a list of names")
+            if isinstance(v, str):
+                v = [v]          # one name needs no brackets
+            if not isinstance(v, (list, tuple)) or not all(isinstance(x, str) for x in v):
+                bad.append(f"'{key}' = {v!r} is not a list of material names, kinds or cure systems")
             else:
                 out[key] = tuple(v)
         else:

@@ -164,6 +164,8 @@ def test_svg_outlines_equal_the_parts_grown_by_half_the_kerf(built):
         from shapely import affinity
         b = region.bounds
         best = None
+        if (laser[pid].extra or {}).get("engraved_face") == "bottom":
+            want = affinity.scale(want, -1, 1, origin=(0, 0))     # cut face down
         for turned in (want, affinity.rotate(want, 90, origin=(0, 0))):
             flipped = affinity.scale(turned, 1, -1, origin=(0, 0))
             bw = flipped.bounds
@@ -283,9 +285,9 @@ def test_exact_circle_gives_dxf_circle_and_svg_circle(tmp_path):
     root = ET.parse(os.path.join(res.out_dir, "laser/sheet_01.svg")).getroot()
     assert any(abs(float(c.get("r")) - 5.9) < 1e-6 for c in root.iter(SVGNS + "circle"))
     # the straight outline grows by kerf/2 with sharp (mitred) corners: four
-    # lines, no arcs
+    # lines and the key's corner cut, no arcs
     outline = nesting.part_paths(mold.part("S00"), o.kerf).cut[-1]
-    assert [s[0] for s in outline] == ["line"] * 4
+    assert [s[0] for s in outline] == ["line"] * 5
     xs = sorted(s[1][0] for s in outline)
     assert (xs[0], xs[-1]) == (pytest.approx(-20.1, abs=1e-9), pytest.approx(20.1, abs=1e-9))
 

@@ -18,7 +18,7 @@ from shapely.geometry import Polygon
 from shapely.geometry.polygon import orient
 
 from ..errors import ParameterError
-from ..segments import arc_sweep
+from ..segments import arc_sweep, loop_gaps
 from .. import occ
 
 S = occ.lazy("solids")
@@ -33,6 +33,7 @@ class LaserPaths:
     perforate: list = field(default_factory=list)
     engrave: list = field(default_factory=list)
     bounds: tuple = (0.0, 0.0, 0.0, 0.0)
+    face: str = "top"      # the face engraved; "bottom": the part is cut face down (mirrored)
 
 
 @dataclass
@@ -44,6 +45,8 @@ class Placement:
     rotated: bool       # turned 90 degrees counter-clockwise
     width: float        # box size as placed
     height: float
+    dx: float = 0.0     # the part's flat frame onto the bed: turn (if rotated), then shift by (dx, dy)
+    dy: float = 0.0
 
 
 @dataclass
@@ -139,10 +142,14 @@ def part_paths(part, kerf):
             if wires is None:
                 loops = None
                 break
-            for w in wires:
-                segs = S.wire_segments(w)
-                if segs:
-                    loops.append(segs)
+            got = [segs for segs in (S.wire_segments(w) for w in wires) if segs]
+            if not _offset_follows(rest, got, d):
+                # OCCT's offset can drop edges (a corner rounded to exactly the
+                # offset distance collapses) and leave an arc closed by a chord:
+                # cut the polygon rather than a piece of the part
+                loops = None
+                break
+            loops.extend(got)
             # material grows by d: a round hole shrinks on its own, a circle
             loops.extend([("circle", c, r - d)] for c, r in round_holes if r - d > 1e-6)
     if loops is None:
@@ -154,8 +161,52 @@ def part_paths(part, kerf):
             loops.extend(_ring_loop(r.coords) for r in g.interiors)
     # holes first, the outline last: the part stays put until its holes are cut
     loops.sort(key=lambda lp: abs(_loop_area(lp)))
-    return LaserPaths(loops, [list(ln.coords) for ln in prof.perforate],
-                      [list(ln.coords) for ln in prof.engrave], tuple(bounds))
+    paths = LaserPaths(loops, [list(ln.coords) for ln in prof.perforate],
+                       [list(ln.coords) for ln in prof.engrave], tuple(bounds))
+    if (getattr(part, "extra", None) or {}).get("engraved_face") == "bottom":
+        paths = mirrored(paths)
+    return paths
+
+
+def _mx(p):
+    return (-p[0], p[1])
+
+
+def mirrored(paths):
+    """The paths of a part cut face down: mirrored in x, so the face the
+    laser engraves is the part's bottom face once it is turned over."""
+    def ms(s):
+        if s[0] == "line":
+            return ("line", _mx(s[1]), _mx(s[2]))
+        if s[0] == "arc":
+            return ("arc", _mx(s[1]), s[2], _mx(s[3]), _mx(s[4]), not s[5])
+        return ("circle", _mx(s[1]), s[2])
+    # a mirrored loop runs the other way round: reversed, it keeps its sense
+    def ml(lp):
+        out = []
+        for s in reversed([ms(x) for x in lp]):
+            if s[0] == "line":
+                out.append(("line", s[2], s[1]))
+            elif s[0] == "arc":
+                out.append(("arc", s[1], s[2], s[4], s[3], not s[5]))
+            else:
+                out.append(s)
+        return out
+    b = paths.bounds
+    return LaserPaths([ml(lp) for lp in paths.cut], [[_mx(p) for p in pl] for pl in paths.perforate],
+                      [[_mx(p) for p in pl] for pl in paths.engrave], (-b[2], b[1], -b[0], b[3]), "bottom")
+
+
+def _offset_follows(face, loops, d):
+    """Whether the offset loops of `face` are closed and bound its area
+    grown by d along its outline (within a 0.1 mm band and 0.5 %)."""
+    if not loops or any(loop_gaps(lp, 1e-3) for lp in loops):
+        return False
+    areas = sorted((abs(_loop_area(lp)) for lp in loops), reverse=True)
+    got = areas[0] - sum(areas[1:])
+    per = S.perimeter(face)
+    want = S.area(face) + d * per
+    return abs(got - want) <= 0.1 * per + 0.005 * abs(want) + 1e-3
 
 
 def _transform(paths, rotated, dx, dy):
@@ -172,7 +223,7 @@ def _transform(paths, rotated, dx, dy):
 
     return LaserPaths([[ts(s) for s in lp] for lp in paths.cut],
                       [[tp(p) for p in pl] for pl in paths.perforate],
-                      [[tp(p) for p in pl] for pl in paths.engrave])
+                      [[tp(p) for p in pl] for pl in paths.engrave], face=paths.face)
 
 
 def nest(parts, kerf, bed, spacing):
@@ -242,7 +293,7 @@ def nest(parts, kerf, bed, spacing):
         else:
             dx, dy = x - minx, y - miny
         stock = sheets[si]
-        stock.placements.append(Placement(part.id, si, x, y, rot, ow, oh))
+        stock.placements.append(Placement(part.id, si, x, y, rot, ow, oh, dx, dy))
         stock.paths[part.id] = _transform(pp, rot, dx, dy)
     return sheets
 
