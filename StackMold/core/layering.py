@@ -402,7 +402,7 @@ def _resolve_brushes(placed, brushes, base_z):
         if len(faces) == 0:
             raise ParameterError(f"brush '{b.faces.text}' picks no {what} of part '{m.name}'",
                                  "widen it (a larger percentage, angle or radius, another height); "
-                                 "heights are in mm above the model's lowest point, along the cast direction")
+                                 "heights are in mm above the model's lowest point, in the model's own frame")
         notes.append(f"brush '{b.faces.text}' ({b.material}) paints {len(faces)} {what} of part '{m.name}'")
         out.append(replace(b, faces=faces.tolist()))
     return out, notes
@@ -958,6 +958,11 @@ def _snap_to_surface(spec, placed):
         if _inside_model(placed, p + s * nv) != inside:
             found = s - (0.5 * SNAP_STEP if inside else -0.5 * SNAP_STEP)
             break
+    if found is None and _inside_model(placed, p + 0.5 * ON_SURFACE * nv) \
+            and not _inside_model(placed, p - 0.5 * ON_SURFACE * nv):
+        flip = ",".join(f"{-x + 0.0:.3g}" for x in spec.normal)   # + 0.0: no "-0"
+        raise ParameterError(f"component '{spec.id}': its axis points into the model, so its fixture would stand "
+                             f"inside the cast", f"give the outward normal of the surface there, e.g. {flip}")
     if found is None or abs(found) > ON_SURFACE:
         where = "inside" if inside else "outside"
         dist = f"{abs(found):.1f} mm" if found is not None else f"more than {reach:g} mm"
