@@ -150,6 +150,11 @@ def regularise_layer(regions, width, eps_area, grid=None, record=None):
 
     cav = _union([g for _, g in regions])
     reg = closing(opening(cav, width), width)
+    # a sheet island smaller than (2 min_feature)^2 is too small to cut, place
+    # or pin (it would float up in a dense cast): the object fills it
+    tiny = [Polygon(r) for p in _polys(reg) for r in p.interiors if Polygon(r).area < (2.0 * width) ** 2]
+    if tiny:
+        reg = _union([reg] + tiny)
     removed = significant(cav.difference(reg))
     added = significant(reg.difference(cav))
     regs = {m: _mp(g) for m, g in regions}

@@ -40,6 +40,7 @@ from .model import Component, Element, Instance, Layer, Layered
 from .progress import NULL, Cancelled
 
 GRID = 1e-6            # mm: the polygon grid of all set operations
+PIN_WIDTH = 4.0        # mm: the narrowest sheet piece a dowel pin goes through (2 mm pin, 1 mm each side)
 MAX_LAYERS = 2000      # more layers than this needs force=True (a typo in the thickness, mostly)
 DEFAULT_DISSOLVABLE = "beeswax"
 
@@ -816,7 +817,10 @@ def _dissolvable(objects, options):
                     continue
             else:
                 rest = _diff(MultiPolygon([piece]), trapped)
-            thin = [r for r in rest.geoms if _thin(r, options.min_feature)]
+            # a rest too thin to cut, or too narrow to take a pin (it would float
+            # in the fill's melt), goes with the fill: melted out, it leaves the same void
+            thin = [r for r in rest.geoms if _thin(r, options.min_feature)
+                    or r.buffer(-PIN_WIDTH / 2).is_empty]
             d.append(_union([trapped] + thin))
         fills[k] = _union(d)
     return fills, lips

@@ -35,6 +35,8 @@ OPS = tuple(PLACE_OPS) + tuple(REMOVE_OPS)
 # sheet pieces narrower than this around a pin hole do not hold it
 PIN_DIAMETER = 2.0            # mm, steel dowel (small-part catalog)
 PIN_MARGIN = 1.0              # mm of sheet left around the hole
+THIN_PIN_DIAMETER = 1.0       # mm, steel wire pin for islands too small for the dowel
+THIN_PIN_MARGIN = 0.5         # mm
 BASE_DEPTH = 3.0              # mm a pin reaches into the base plate
 
 
@@ -461,14 +463,26 @@ def floating_islands(g, H, listed, pins):
     return out
 
 
-def make_pin(g, k, piece, pin_id, diameter=PIN_DIAMETER, thickness=None, H=None):
+def make_pin(g, k, piece, pin_id, diameter=None, thickness=None, H=None, liquid=()):
+    """The pin that holds island `piece` of sheet k: the catalog's steel
+    dowel, or the thin one for a piece too small to take it; None when
+    neither goes in (see _one_pin)."""
+    sizes = [(diameter, PIN_MARGIN)] if diameter else [(PIN_DIAMETER, PIN_MARGIN), (THIN_PIN_DIAMETER, THIN_PIN_MARGIN)]
+    for d, margin in sizes:
+        pin = _one_pin(g, k, piece, pin_id, d, margin, thickness, H, liquid)
+        if pin is not None:
+            return pin
+    return None
+
+
+def _one_pin(g, k, piece, pin_id, diameter, margin, thickness=None, H=None, liquid=()):
     """A pin down through island `piece` of sheet k and the sheet pieces
     under it into a held piece or the base plate. When its column meets a
     cavity first and sheet k is the top of the stack (H = k + 1), the pin
     hangs from a hold-down bar laid over the top sheet from the pin to the
     nearest frame edge, clamped there. None when neither works."""
     sheets = _sheets(g)
-    r = 0.5 * diameter + PIN_MARGIN
+    r = 0.5 * diameter + margin
     region = piece.buffer(-r)
     if region.is_empty:
         return None
@@ -483,7 +497,7 @@ def make_pin(g, k, piece, pin_id, diameter=PIN_DIAMETER, thickness=None, H=None)
                 break
         if nxt is None:
             # a cavity under it: a pin there would stand in the cast
-            return _bar_pin(g, k, j + 1, region, pin_id, diameter, thickness, H)
+            return _bar_pin(g, k, j + 1, region, pin_id, diameter, thickness, H, liquid)
         region = nxt[0]
         if not nxt[1]:
             anchor = j
@@ -501,15 +515,49 @@ def make_pin(g, k, piece, pin_id, diameter=PIN_DIAMETER, thickness=None, H=None)
 BAR_WIDTH = 8.0    # mm, hold-down bar over the top sheet
 
 
-def _bar_pin(g, k, first, region, pin_id, diameter, thickness, H):
+BAR_DIRECTIONS = 24   # ways a bar may run from its pin to the frame
+
+
+def _bar_pin(g, k, first, region, pin_id, diameter, thickness, H, liquid=()):
+    """The hold-down bar runs from the pin to the frame over the top sheet.
+    It must not close the pour: of the ways to the frame (the nearest edge
+    and BAR_DIRECTIONS rays) it takes the one covering the least of the
+    cast's compartments in the top layer, then the shortest, and none that
+    leaves a compartment there without a pour opening (`liquid`: their
+    polygons)."""
     from shapely.geometry import LineString
     from shapely.ops import nearest_points
+    from .castability import THRESHOLDS, has_disc
     if H is None or k != H - 1:
         return None
     pt = _inner_point(region)
-    edge = nearest_points(pt, g.outline.exterior)[1]
-    bar = LineString([(pt.x, pt.y), (edge.x, edge.y)]).buffer(0.5 * BAR_WIDTH, cap_style=2, join_style=2)
-    bar = bar.union(pt.buffer(0.5 * BAR_WIDTH, 16)).intersection(g.outline)
+    ends = [nearest_points(pt, g.outline.exterior)[1]]
+    far = 2.0 * max(g.outline.bounds[2] - g.outline.bounds[0], g.outline.bounds[3] - g.outline.bounds[1])
+    for a in range(BAR_DIRECTIONS):
+        ang = 2 * math.pi * a / BAR_DIRECTIONS
+        ray = LineString([(pt.x, pt.y), (pt.x + far * math.cos(ang), pt.y + far * math.sin(ang))])
+        hit = ray.intersection(g.outline.exterior)
+        if not hit.is_empty:
+            ends.append(nearest_points(pt, hit)[1])
+    tops = [p for p in liquid if not p.is_empty]
+    best = None
+    for end in ends:
+        bar = LineString([(pt.x, pt.y), (end.x, end.y)]).buffer(0.5 * BAR_WIDTH, cap_style=2, join_style=2)
+        bar = bar.union(pt.buffer(0.5 * BAR_WIDTH, 16)).intersection(g.outline)
+        covered = sum(bar.intersection(p).area for p in tops)
+        def closes(p):
+            left = p.difference(bar)
+            if has_disc(p, THRESHOLDS["min_inlet"]):
+                return not has_disc(left, THRESHOLDS["min_inlet"])
+            return left.area < 0.5 * p.area      # a thin wall keeps most of its top open
+        if any(closes(p) for p in tops):
+            continue     # it would close a compartment's opening
+        key = (round(covered, 3), pt.distance(end))
+        if best is None or key < best[0]:
+            best = (key, bar)
+    if best is None:
+        return None
+    bar = best[1]
     t = float(thickness or g.inst.sheet_thickness)
     return {"id": pin_id, "diameter": diameter, "length": round((k - first + 1) * t + t, 3),
             "pieces": list(range(first, k + 1)), "layers": [first, k],
@@ -617,7 +665,8 @@ class Scheduler:
                 if not floating:
                     break
                 k, piece = floating[0]
-                pin = make_pin(self.g, k, piece, f"pin_{len(self.pins) + 1}", H=H)
+                pin = make_pin(self.g, k, piece, f"pin_{len(self.pins) + 1}", H=H,
+                               liquid=[self.g.polys[i] for i in listed if self.g.layer[i] == H - 1])
                 if pin is None:
                     break            # nothing holds it: the verifier names it
                 self.pins.append(pin)

@@ -23,7 +23,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 from shapely import affinity
-from shapely.geometry import LineString, Polygon
+from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import unary_union
 
 from .segments import loop_gaps, loops_region
@@ -337,8 +337,21 @@ def check_build(folder, plan=None):
                                                  f"({diff:.1f} mm2 apart)"))
             _engraving_check(pid, fname, r, got.get("engrave", []), inst, P)
 
-    # props against their compartments, sheets against their layers
+    # props against their compartments, sheets against their layers; the
+    # plan's vents and sprues are round holes through the stack, and one that
+    # crosses a prop's edge notches its outline: those discs are left out of
+    # the comparison
     emap = inst.element_map()
+    holes = {}
+    extra = dict(getattr(inst, "extra", None) or {}, **(getattr(plan, "extra", None) or {}))
+    for h in list(extra.get("vents") or []) + list(extra.get("sprues") or []):
+        try:
+            (x, y), r = h["xy"], 0.5 * float(h["diameter"]) + d + prop_fit + 0.01
+            first, last = (int(v) for v in h["layers"])
+        except (KeyError, TypeError, ValueError):
+            continue
+        for k in range(first, last + 1):
+            holes.setdefault(k, []).append(Point(float(x), float(y)).buffer(r, quad_segs=16))
     for r in laser_recs:
         pid, mat = r["id"], regions.get(r["id"])
         if mat is None:
@@ -352,6 +365,9 @@ def check_build(folder, plan=None):
                 want = e.polygon      # narrower than twice its fit: cut as drawn (the build warns)
             outer = unary_union([Polygon(g.exterior) for g in _polys(mat)])
             want_outer = unary_union([Polygon(g.exterior) for g in _polys(want)])
+            if holes.get(e.layer):
+                cut = unary_union(holes[e.layer])
+                outer, want_outer = outer.difference(cut), want_outer.difference(cut)
             diff = outer.symmetric_difference(want_outer).area
             if diff > _tol(want_outer) + 0.05 * kerf * want_outer.length:
                 P.append(Finding(pid, f"laser/sheet_{r['stock']:02d}.svg",
