@@ -366,3 +366,36 @@ def test_random_exact_molds_with_a_component_and_an_insert(w, d, h, rise, zled):
             assert S.is_closed_solid(p.shape)
             assert S.volume(S.common(p.shape, shape)) < 0.05
             assert any(s.get("id") == p.id for s in plan.steps)
+
+
+# --- small islands and hold-down bars -----------------------------------------
+
+def test_hold_down_bar_keeps_clear_of_the_pour():
+    """The nearest way to the frame runs over the compartment being cast;
+    the bar takes another way and leaves it open."""
+    from types import SimpleNamespace
+    outline = box(0, 0, 100, 100)
+    g = SimpleNamespace(outline=outline, inst=SimpleNamespace(sheet_thickness=3.0))
+    island = Point(20, 50).buffer(3)
+    pour = box(0, 40, 16, 60)            # between the island and the nearest edge
+    pin = occupants._bar_pin(g, 5, 2, island, "pin_1", 2.0, 3.0, 6, liquid=[pour])
+    bar = occupants._parse(pin["bar"])
+    assert bar.intersection(pour).area < 1e-6, bar.wkt
+    # without the compartment to keep clear the bar takes the nearest edge, through it
+    near = occupants._parse(occupants._bar_pin(g, 5, 2, island, "pin_1", 2.0, 3.0, 6)["bar"])
+    assert near.intersection(pour).area > 1.0
+
+
+def test_tiny_sheet_islands_are_filled_and_narrow_rests_go_with_the_wax():
+    from shapely.geometry import MultiPolygon, Polygon
+    from StackMold.core import castability, layering
+    ring = Polygon(box(0, 0, 40, 40).exterior, [box(10, 10, 11.5, 11.5).exterior, box(20, 20, 30, 30).exterior])
+    regs, _ = castability.regularise_layer([("resin_black", MultiPolygon([ring]))], 1.0, 1e-3)
+    holes = [Polygon(r).area for _, g in regs for p in g.geoms for r in p.interiors]
+    assert holes == [pytest.approx(100.0)]          # the 1.5 mm island is object now, the 10 mm one stays
+    # an island of layer 0 mostly under the object of layer 1: the 2.5 mm strip left beside
+    # the trapped part cannot take a pin, so it is cast in wax with the rest
+    below = MultiPolygon([Polygon(box(0, 0, 40, 40).exterior, [box(10, 10, 30, 30).exterior])])
+    above = MultiPolygon([box(0, 0, 40, 27.5)])
+    fills, _ = layering._dissolvable([below, above], pipeline.Options())
+    assert fills[0].area == pytest.approx(400.0, rel=1e-6)
