@@ -29,6 +29,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 import shapely
+import shapely.errors
 from shapely.geometry import MultiPolygon, Polygon, box
 
 from . import components as component_library
@@ -619,7 +620,15 @@ def _regularise(all_regions, options):
     out, worst, changed = [], None, {}
     for k, regs in enumerate(all_regions):
         pieces = []
-        new, (mm, xy) = castability.regularise_layer(regs, w, options.eps_area, grid=GRID, record=pieces)
+        try:
+            new, (mm, xy) = castability.regularise_layer(regs, w, options.eps_area, grid=GRID, record=pieces)
+        except shapely.errors.GEOSException:
+            # GEOS can fail on nearly collinear edges from a mesh section: the
+            # same regions snapped to a coarser grid are regularised instead
+            snapped = [(m, _clean(shapely.set_precision(shapely.make_valid(g), 1e3 * GRID))) for m, g in regs]
+            pieces = []
+            new, (mm, xy) = castability.regularise_layer(snapped, w, options.eps_area, grid=1e3 * GRID,
+                                                         record=pieces)
         if xy is not None:
             # snapped one by one, neighbours may overlap by a rounding: the
             # regions partition the layer again on the grid

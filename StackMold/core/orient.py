@@ -256,6 +256,8 @@ def evaluate(models, brushes, components, options, direction, thickness, sources
             _lower(best_casts, ev.casts)
     except StackMoldError as exc:
         ev.error = str(exc)
+    except Exception as exc:      # one direction's fault must not end the search: it is listed with its cause
+        ev.error = f"this direction could not be sliced or planned ({type(exc).__name__}: {exc})"
     ev.seconds = time.perf_counter() - t0
     return ev
 
