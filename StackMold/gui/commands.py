@@ -458,6 +458,22 @@ class Plan(_Command):
             _report("Plan the mold", planner.Status)
 
 
+class FindDirection(_Command):
+    name, icon, menu = "StackMold_FindDirection", "FindDirection", "Find cast direction"
+    tip = ("Rank the cast directions and sheet thicknesses of the mold by casts, cures and time; "
+           "pick one to set CastDirection and SheetThickness and recompute")
+
+    def IsActive(self):
+        return selected_planner() is not None and not Gui.Control.activeDialog()
+
+    def Activated(self):
+        from .orient_panel import open_panel
+        try:
+            open_panel(selected_planner())
+        except Exception as exc:
+            _report("Find cast direction", exc)
+
+
 class StepPlayer(_Command):
     name, icon, menu = "StackMold_StepPlayer", "StepPlayer", "Step through the plan"
     tip = "Show the mold at each step: sheets and props in place, what is cast and what is cast now"
@@ -630,6 +646,8 @@ class Preferences(_Command):
 
 COMMANDS = (NewMold, AssignMaterial, BrushMaterial, AddComponent, HighFidelity, Plan, Preview, StepPlayer,
             ExportLaser, ExportSTL, ExportSTEP, OpenManual, Preferences)
+_at = COMMANDS.index(Plan) + 1
+COMMANDS = COMMANDS[:_at] + (FindDirection,) + COMMANDS[_at:]     # beside Plan
 TOOLBAR = [c.name for c in COMMANDS if c is not Preferences]
 MENU = [c.name for c in COMMANDS]
 
