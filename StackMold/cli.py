@@ -304,6 +304,7 @@ def _auto_direction(args, models, brushes, comps, opts):
 def _layered(args, progress):
     """Inputs -> (model.Layered, Options). Layered instances and plans in
     JSON are planned as they are; files and examples are sliced."""
+    _ORIENTATION.clear()      # what an earlier command of this process chose is not this one's
     from .core import pipeline, planfile
     from .core.model import Layered, Plan
     from .core.errors import InputError
@@ -348,9 +349,14 @@ def _layered(args, progress):
     return pipeline.make_instance(models, brushes, comps, opts, progress), opts
 
 
-def _note_orientation(plan):
+def _note_orientation(plan, chart=False):
+    """The plan summary says what --direction auto chose; a build also
+    carries the chart (plan.extra, written as orientation.svg, not into plan.json)."""
     if _ORIENTATION:
         plan.summary["orientation"] = {k: v for k, v in _ORIENTATION.items() if k != "chart_svg"}
+        if chart and _ORIENTATION.get("chart_svg"):
+            from .core.fabrication.report import ORIENTATION_CHART
+            plan.extra[ORIENTATION_CHART] = _ORIENTATION["chart_svg"]
 
 
 def cmd_orient(args):
@@ -479,7 +485,7 @@ def _build(args, layered, opts):
         for w in insert_occupants(layered, high_fidelity, opts):
             print(f"note: {w}", file=sys.stderr)
     plan = pipeline.plan(layered.instance, opts, progress)
-    _note_orientation(plan)
+    _note_orientation(plan, chart=True)
     res = pipeline.verify(plan)
     if not res.ok:
         raise StackMoldError(f"internal check failed: the plan does not verify at step {res.step}: {res.reason}",

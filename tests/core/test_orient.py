@@ -132,3 +132,46 @@ def test_cli_orient_and_direction_auto(tmp_path, capsys):
     assert summary["casts"] == best["casts"]
     assert summary["orientation"]["casts"] == best["casts"]
     assert summary["orientation"]["plus_z_casts"] > best["casts"]
+
+
+def _figurine_stl(tmp_path):
+    from meshes import write_stl
+    parts = []
+    for name, (b, mat) in BOXES.items():
+        write_stl(tmp_path / f"{name}.stl", *box(*b))
+        parts.append(f"{tmp_path / name}.stl:{mat}")
+    return parts
+
+
+def test_build_direction_auto_writes_the_chart_report_and_manual(tmp_path, capsys):
+    from StackMold.core import outdir
+    parts = _figurine_stl(tmp_path)
+    # an earlier auto choice in the same process must not leak into a later build
+    assert cli.main(["plan", *parts, "--direction", "auto"]) == 0
+    plain = tmp_path / "plain"
+    assert cli.main(["build", *parts, "--out", str(plain), "--no-step"]) == 0
+    assert not (plain / "orientation.svg").exists()
+    assert "orientation" not in json.loads((plain / "report.json").read_text())
+    assert 'id="orientation"' not in (plain / "manual" / "index.html").read_text()
+
+    out = tmp_path / "auto"
+    assert cli.main(["build", *parts, "--direction", "auto", "--out", str(out), "--no-step"]) == 0
+    capsys.readouterr()
+    chart = (out / "orientation.svg").read_text()
+    assert chart.startswith("<?xml") and "<svg" in chart and "casts per cast direction" in chart
+    assert "orientation.svg" in [e["path"] for e in outdir.manifest_of(str(out))["files"]]
+    report = json.loads((out / "report.json").read_text())
+    o = report["orientation"]
+    assert "orientation.svg" in report["files"] and o["chart"] == "orientation.svg"
+    assert o["casts"] == report["counts"]["casts"] and o["plus_z_casts"] > o["casts"]
+    assert "chart_svg" not in o
+    html = (out / "manual" / "index.html").read_text()
+    d = ",".join(f"{x:g}" for x in (round(v, 3) + 0.0 for v in o["chosen"]))
+    assert (f"Cast direction chosen automatically: {d}, {o['casts']} casts" in html
+            and f"+Z would need {'' if o['plus_z_planned'] else 'at least '}{o['plus_z_casts']}" in html)
+    assert 'href="../orientation.svg"' in html and html.count("casts per cast direction") == 1
+    # plan.json carries the choice but not the picture, and still verifies
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["summary"]["orientation"]["chosen"] == pytest.approx(o["chosen"], abs=1e-3)
+    assert "orientation_chart_svg" not in plan and "<svg" not in (out / "plan.json").read_text()
+    assert cli.main(["verify", str(out / "plan.json")]) == 0

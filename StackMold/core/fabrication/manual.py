@@ -321,6 +321,7 @@ def manual_html(mold, plan, options, stock_sheets, report, catalog_svg, placemen
            f'Estimated total time <b>{_fmt(tm["total_hours"], 1)} h</b> '
            f'(laser {_fmt(tm["laser_minutes"], 0)} min, bench {_fmt(tm["bench_minutes"], 0)} min, '
            f'curing {_fmt(tm["cure_minutes"], 0)} min).</p>']
+    out += _orientation_section(plan, report)
     if mold.warnings:
         out.append('<div class="warn"><b>Check first:</b><ul>' +
                    "".join(f"<li>{_h(w)}</li>" for w in mold.warnings) + "</ul></div>")
@@ -542,3 +543,27 @@ def _wedge_note(mold, h):
                f"(nominal {_fmt(b.extra['grip_mm'], 1)} mm): real stock is never its nominal thickness.")
     return [f"Then drive wedge{'s' if len(ws) > 1 else ''} <b>{_h(', '.join(p.label for p in ws))}</b> in under "
             f"the top jaw of each bracket, thin end first towards the stem, and tap until the stack is tight.{rng}"]
+
+
+def _orientation_section(plan, report):
+    """When --direction auto chose the cast direction: which one, what it
+    saves against +Z, and the chart of casts per direction."""
+    o = report.get("orientation")
+    if not o:
+        return []
+    d = ",".join(f"{x:g}" for x in (round(v, 3) + 0.0 for v in o["chosen"]))
+    casts = o["casts"]
+    text = (f"Cast direction chosen automatically: {d}, {casts} cast{'s' if casts != 1 else ''}, "
+            f"{o['cures']} cure{'s' if o['cures'] != 1 else ''} (the best of {o['candidates']} candidates)")
+    z = o.get("plus_z_casts")
+    if z is not None:
+        text += f"; +Z would need {'' if o.get('plus_z_planned', True) else 'at least '}{z}"
+    out = [f'<p id="orientation">{_h(text)}. The sheets are stacked along this direction: '
+           "it is the mold's up.</p>"]
+    from .report import ORIENTATION_CHART
+    chart = (plan.extra or {}).get(ORIENTATION_CHART)
+    if chart:
+        link = f' (<a href="../{o["chart"]}">{o["chart"]}</a>)' if o.get("chart") else ""
+        out.append(f'<figure class="orientation">{chart}<figcaption>Casts per cast direction, seen from above '
+                   f"(+Z at the centre, -Z on the outer ring){link}</figcaption></figure>")
+    return out

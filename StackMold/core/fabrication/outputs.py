@@ -8,6 +8,7 @@ is replaced.
       laser/sheet_01.svg, sheet_01.dxf, ...   one per bed-sized stock sheet
       print/<part>.stl                         fixtures and inserts (all parts with all_stl)
       small_parts.svg                          catalog of parts too small for a label
+      orientation.svg                          casts per cast direction (when --direction auto chose it)
       mold.step                                the assembly, one named part each
       manual/index.html                        the casting procedure
       plan.json                                the plan (stackmold-plan/1)
@@ -189,6 +190,10 @@ def _write_rest(mold, plan, options, root, progress, all_stl, step, wait):
     if cat:
         _write(os.path.join(root, "small_parts.svg"), '<?xml version="1.0" encoding="UTF-8"?>\n' + cat + "\n")
         files.append("small_parts.svg")
+    chart = (plan.extra or {}).get(rep.ORIENTATION_CHART)
+    if chart:     # --direction auto: casts per direction, the chosen one ringed
+        _write(os.path.join(root, rep.ORIENTATION_FILE), '<?xml version="1.0" encoding="UTF-8"?>\n' + chart + "\n")
+        files.append(rep.ORIENTATION_FILE)
     os.makedirs(os.path.join(root, "print"), exist_ok=True)
     for p in mold.parts:
         if p.kind in ("fixture", "insert") or (all_stl and p.kind != "dissolvable"):

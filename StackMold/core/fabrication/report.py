@@ -21,6 +21,10 @@ MINUTES = {               # minutes at the bench per step
     "seal": 40.0,           # brush a barrier coat on, two coats, let it dry
 }
 DIGITS = 3
+# plan.extra key of the advisor's chart when --direction auto chose the
+# direction: written as orientation.svg, kept out of plan.json
+ORIENTATION_CHART = "orientation_chart_svg"
+ORIENTATION_FILE = "orientation.svg"
 
 
 def _round(x):
@@ -165,6 +169,7 @@ def build_report(mold, plan, options, stock_sheets, files):
             "total_hours": total / 60.0,
         },
         "summary": _steady(plan.summary),
+        **orientation_block(plan, files),
         "warnings": list(mold.warnings),
         "files": sorted(files),
         "parts": part_records(mold, stock_sheets),
@@ -205,8 +210,23 @@ def _steady(summary):
 
 
 def without_timings(plan):
+    """The plan as plan.json holds it: no search times, and no chart (that is orientation.svg)."""
     from dataclasses import replace
-    return replace(plan, summary=_steady(plan.summary))
+    return replace(plan, summary=_steady(plan.summary),
+                   extra={k: v for k, v in plan.extra.items() if k != ORIENTATION_CHART})
+
+
+def orientation_block(plan, files=()):
+    """{"orientation": ...} when the advisor chose the cast direction: the
+    direction, its casts and cures, the candidates tried, what +Z would need
+    and the chart's file; else {}."""
+    o = (plan.summary or {}).get("orientation")
+    if not o:
+        return {}
+    o = dict(o)
+    if ORIENTATION_FILE in files:
+        o["chart"] = ORIENTATION_FILE
+    return {"orientation": o}
 
 
 def dumps(report):
