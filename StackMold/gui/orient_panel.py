@@ -373,7 +373,7 @@ class OrientPanel:
                 item = QtGui.QTableWidgetItem(text)
                 item.setToolTip(tip)
                 if c > 0:
-                    item.setTextAlignment(int(QtCore.Qt.AlignRight | QtCore.Qt.AlignVCenter))
+                    item.setTextAlignment(qt_buttons.as_int(QtCore.Qt.AlignRight | QtCore.Qt.AlignVCenter))
                 if not e.planned and not e.pruned:
                     item.setFlags(item.flags() & ~QtCore.Qt.ItemIsSelectable)
                 self.table.setItem(i, c, item)
