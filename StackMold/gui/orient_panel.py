@@ -29,9 +29,12 @@ from ..core.progress import Cancelled, Progress
 from . import commands, qt_buttons
 
 COLUMNS = ("direction", "mm", "casts", "cures", "props", "sheets", "max dev", "total h", "proven")
+COLUMN_TIPS = ("Cast direction (bold: the mold's current one)", "Sheet thickness (mm)", "Casts", "Cures",
+               "Prop insertions and removals", "Sheets (layers)", "Largest deviation from the model (mm)",
+               "Hours to a finished part: laser, bench and curing", "Whether the cast count is proven minimal")
 CHART_WIDTH = 270          # px: the chart fits the default Combo View width
 POLL_MS = 100
-UNDO_NAME = "Set cast direction"
+TITLE = "Set cast direction"      # the command's transaction; make.edit names the undo step itself
 
 current = None             # the open panel (scripts and tests reach it here)
 _last_run = None           # the last advisor run, which may still be finishing after its panel closed
@@ -268,6 +271,8 @@ class OrientPanel:
         lay.addWidget(self.status)
         self.table = QtGui.QTableWidget(0, len(COLUMNS))
         self.table.setHorizontalHeaderLabels(list(COLUMNS))
+        for c, tip in enumerate(COLUMN_TIPS):
+            self.table.horizontalHeaderItem(c).setToolTip(tip)
         self.table.setSelectionBehavior(QtGui.QAbstractItemView.SelectRows)
         self.table.setSelectionMode(QtGui.QAbstractItemView.SingleSelection)
         self.table.setEditTriggers(QtGui.QAbstractItemView.NoEditTriggers)
@@ -376,6 +381,10 @@ class OrientPanel:
                     item.setTextAlignment(qt_buttons.as_int(QtCore.Qt.AlignRight | QtCore.Qt.AlignVCenter))
                 if not e.planned and not e.pruned:
                     item.setFlags(item.flags() & ~QtCore.Qt.ItemIsSelectable)
+                if c == 0 and "given" in e.sources:      # where the mold casts now
+                    font = item.font()
+                    font.setBold(True)
+                    item.setFont(font)
                 self.table.setItem(i, c, item)
         self.table.resizeColumnsToContents()
         self.table.blockSignals(False)
@@ -424,7 +433,7 @@ class OrientPanel:
             return False
         planner = self.planner
         Gui.addModule("StackMold.gui.orient_panel")
-        commands._do(planner.Document, UNDO_NAME, macro_line(planner, ev.direction, ev.thickness))
+        commands._do(planner.Document, TITLE, macro_line(planner, ev.direction, ev.thickness))
         self._close()
         if commands.failed(planner):
             commands._report("Find cast direction", planner.Status)
