@@ -136,9 +136,16 @@ def main():
     t = time.time()
     panel.run_button.click()
     check("run again", panel.run is not run and panel.run.running)
-    process_events(0.3)
-    check("progress shown", panel.bar.maximum() >= 0 and not panel.run_button.isEnabled())
-    finished = panel.wait(90)
+    # the bar and the status follow the run while it goes
+    seen, end = set(), time.time() + 90
+    while panel.run.running and time.time() < end:
+        QtGui.QApplication.processEvents()
+        if 0 < panel.bar.value() < panel.bar.maximum() and " of " in panel.status.text() \
+                and not panel.run_button.isEnabled() and panel.stop_button.isEnabled():
+            seen.add(panel.bar.value())
+        time.sleep(0.02)
+    check("progress shown", len(seen) >= 2, sorted(seen))
+    finished = panel.wait(30)
     report["timings"]["advisor_s"] = time.time() - t
     adv = panel.advice
     if not check("advice shown", finished and adv is not None and adv.best is not None, panel.status.text()):
