@@ -175,3 +175,4 @@ def test_build_direction_auto_writes_the_chart_report_and_manual(tmp_path, capsy
     assert plan["summary"]["orientation"]["chosen"] == pytest.approx(o["chosen"], abs=1e-3)
     assert "orientation_chart_svg" not in plan and "<svg" not in (out / "plan.json").read_text()
     assert cli.main(["verify", str(out / "plan.json")]) == 0
+    assert cli.main(["verify", str(out)]) == 0       # the folder reads back with the chart in it
