@@ -432,6 +432,14 @@ class OrientPanel:
             self.status.setText(f"That direction gives no mold ({ev.error}): pick another row.")
             return False
         planner = self.planner
+        try:
+            alive = planner.Document is not None and planner.Document.getObject(planner.Name) is not None
+        except Exception:          # deleted while the panel was open
+            alive = False
+        if not alive:
+            self._close()
+            commands._report("Find cast direction", "the mold was deleted while the panel was open: nothing set")
+            return True
         Gui.addModule("StackMold.gui.orient_panel")
         commands._do(planner.Document, TITLE, macro_line(planner, ev.direction, ev.thickness))
         self._close()
