@@ -196,7 +196,7 @@ def candidates(models, sphere=0, given=None):
 
 # ------------------------------------------------------------- evaluation
 
-DEVIATION_SAMPLES = 4000      # surface points per candidate; the chosen one is measured on all of them
+DEVIATION_SAMPLES = 2000      # surface points per candidate; the chosen one is measured on all of them
 
 
 def _figures(ev, layered, plan_, samples=DEVIATION_SAMPLES):
