@@ -71,7 +71,7 @@ def check_layers(n_layers, thickness, height, available=None):
     if avail is not None and need > MEMORY_SHARE * avail:
         raise ParameterError(f"{n_layers} layers of {thickness:g} mm for a model {height:.4g} mm tall need at least "
                              f"{need / 2**30:.1f} GiB to plan, but this machine has {avail / 2**30:.1f} GiB available",
-                             "use thicker sheets, or check the model's units (--scale)")
+                             "use thicker sheets, or check the model's units (--scale / Scale)")
 
 
 def check_bed(outline, bed, spacing=0.0):
@@ -86,4 +86,5 @@ def check_bed(outline, bed, spacing=0.0):
     if not any(a <= uw + 1e-9 and b <= uh + 1e-9 for a, b in ((w, h), (h, w))):
         raise ParameterError(f"the sheets ({w:.0f} x {h:.0f} mm, the model's footprint and its wall margin) do "
                              f"not fit the laser bed ({W:g} x {H:g} mm, less {spacing:g} mm spacing each side)",
-                             "give a larger bed (--bed), a smaller margin, or scale the model down (--scale)")
+                             "give a larger bed (--bed / BedWidth, BedHeight), a smaller margin (--margin / Margin), "
+                             "or scale the model down (--scale / Scale)")

@@ -163,7 +163,7 @@ def _mesh_model(mesh, material, name, options):
     if problems:
         if not options.repair:
             raise MeshError("; ".join(problems),
-                            "run with --repair (Options.repair) to merge vertices, fix the winding and "
+                            "turn on mesh repair (--repair / the mold's Repair property) to merge vertices, fix the winding and "
                             "close small holes, or close the mesh in your modeller")
         mesh, changes = meshio.repair(mesh)
         if changes:
@@ -446,14 +446,14 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
             # Mesh files carry no units: a model this small is mostly in metres or inches.
             k = 100.0 / height
             k = float(f"{k:.2g}")
-            fix = (f"the model is probably not in millimetres: scale it, e.g. --scale {k:g} "
-                   f"(Options.scale) for about {height * k:.0f} mm, or " + fix)
+            fix = (f"the model is probably not in millimetres: scale it by {k:g} (--scale {k:g} / the mold's Scale "
+                   f"property) for about {height * k:.0f} mm, or " + fix)
         raise ParameterError(f"sheet thickness {t:g} mm is larger than the model ({height:.4g} mm tall)", fix)
     offset = float(options.layer_offset)
     n = int(math.ceil((height + offset) / t - 1e-9))
     if n > MAX_LAYERS and not force:
         raise ParameterError(f"{n} layers of {t:g} mm for a model {height:.4g} mm tall (more than {MAX_LAYERS})",
-                             "check the thickness and the model's units (try --scale), or confirm with --force")
+                             "check the thickness and the model's units (--scale / Scale), or confirm with --force / AllowManySheets")
     from . import budget
     budget.check_layers(n, t, height)    # even with force: never past the memory there is
     translation = np.array([0.0, 0.0, offset - lo[2]])
@@ -495,7 +495,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     full = [k for k in range(n) if not objects[k].is_empty]
     if not full:
         raise InputError("the sections of the model are empty (it is thinner than half a sheet)",
-                         "check the model's units (try --scale) or use thinner sheets")
+                         "check the model's units (--scale / Scale) or use thinner sheets")
     k0, k1 = full[0], full[-1]
     if k0 > 0 or k1 < n - 1:
         if k0 > 0:
@@ -568,7 +568,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     cav = [e.polygon for l in inst_layers for e in l.elements]
     if not cav:
         raise InputError("the sections of the model are empty",
-                         "check that the parts are closed solids in millimetres (try --scale)")
+                         "check that the parts are closed solids in millimetres (--scale / Scale)")
     x0, y0, x1, y1 = shapely.total_bounds(np.array(cav, dtype=object))
     mg = options.margin
     outline = box(x0 - mg, y0 - mg, x1 + mg, y1 + mg)
@@ -886,7 +886,7 @@ def _check_on_surface(spec, placed):
     if best > ON_SURFACE:
         raise ParameterError(f"component '{spec.id}' is {best:.1f} mm off the surface of the model",
                              "place it on the surface (pick the point on a face, in the model's frame "
-                             "after --scale)")
+                             "after --scale / Scale)")
 
 
 STACK_HEIGHT_WARNING = 0.10   # the cast more than 10 % taller or shorter than the model is worth a word

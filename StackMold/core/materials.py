@@ -130,7 +130,7 @@ class MaterialLibrary:
             close = sorted(self._m)
             raise InputError(f"unknown material '{name}'",
                              "use one of: " + ", ".join(close)
-                             + " (or add it with --materials FILE)") from None
+                             + " (or add it with --materials FILE / the mold's MaterialsFile property)") from None
 
     def names(self):
         return sorted(self._m)

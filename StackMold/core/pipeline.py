@@ -68,7 +68,7 @@ class Options:
             raise ParameterError(f"layer offset {self.layer_offset} mm is outside [0, {t})",
                                  "give an offset smaller than the sheet thickness")
         if self.scale <= 0:
-            raise ParameterError(f"scale {self.scale} is not positive", "give e.g. --scale 1000 for metres")
+            raise ParameterError(f"scale {self.scale} is not positive", "give e.g. 1000 for metres (--scale 1000 / Scale)")
         if self.time_limit <= 0:
             raise ParameterError(f"time limit {self.time_limit} s is not positive", "give e.g. --time-limit 10")
         if self.margin < 0 or self.kerf < 0 or self.clearance < 0:

@@ -89,7 +89,7 @@ _OPTION_NAMES = {
     "bracket_width": ("bracket width", None, "BracketWidth"),
     "spillage": ("spillage allowance", None, "Spillage"),
     "direction": ("cast direction", "--direction", "CastDirection"),
-    "bed": ("laser bed size", "--bed", "BedSize"),
+    "bed": ("laser bed size", "--bed", "BedWidth, BedHeight"),
 }
 
 # field: (lo, hi, lo_open, unit)
