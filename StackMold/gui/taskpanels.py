@@ -1,114 +1,208 @@
-"""Task panels: the planner (parts and materials, mold parameters, cast
-preview and its deviation, status) and a fixture (component kind, size,
-position). OK applies the values as one undo step and recomputes; Cancel
+"""Task panels: the planner (parts and materials, mold parameters, brushes
+and inserts picked on the model, cast preview and its deviation, status)
+and a fixture (component kind, its standard or own size, position picked on
+the model). OK applies the values as one undo step and recomputes; Cancel
 leaves the object as it was. The planner panel also has Apply: it
 recomputes and shows the new deviation with the panel still open, so the
 thickness and direction can be chosen by eye (Cancel then puts back the
-values the panel opened with)."""
+values the panel opened with).
+
+Both fit FreeCAD's default Combo View (about 264 px): one column of short
+group boxes, labels above their fields where a row would not fit, vectors
+as three stacked fields (gui/widgets.py)."""
 
 import FreeCAD
 import FreeCADGui as Gui
 from PySide import QtGui
 
-from ..app import children
-from ..core.materials import DEFAULT
-from .preferences import quantity_box, quantity_value
+from ..app import children, make
+from ..app import planner_object as po
+from ..core.errors import StackMoldError
+from . import widgets as W
+from .picking import FaceList, FacePicker, face_normal
 from .qt_buttons import OkApplyCancel
+from .widgets import QT_TRANSLATE_NOOP, tr
 
-# Planner properties shown as Quantity spin boxes, with their label.
-PLANNER_LENGTHS = (("SheetThickness", "Sheet thickness"), ("LayerOffset", "Layer offset"),
-                   ("Margin", "Wall margin"), ("Kerf", "Laser kerf"), ("Clearance", "Box clearance"),
-                   ("BedWidth", "Bed width"), ("BedHeight", "Bed height"), ("GridSpacing", "Break-away grid"),
-                   ("VentDiameter", "Vent diameter"))
-
-
-def _vector_row(vec):
-    row = QtGui.QWidget()
-    lay = QtGui.QHBoxLayout(row)
-    lay.setContentsMargins(0, 0, 0, 0)
-    boxes = []
-    for v in (vec.x, vec.y, vec.z):
-        b = QtGui.QDoubleSpinBox()
-        b.setRange(-1e6, 1e6)
-        b.setDecimals(4)
-        b.setValue(v)
-        lay.addWidget(b)
-        boxes.append(b)
-    return row, boxes
+# Planner properties shown as length fields, with their label.
+PLANNER_LENGTHS = (("SheetThickness", QT_TRANSLATE_NOOP("StackMold", "Sheet thickness")),
+                   ("LayerOffset", QT_TRANSLATE_NOOP("StackMold", "Layer offset")),
+                   ("Margin", QT_TRANSLATE_NOOP("StackMold", "Wall margin")),
+                   ("Kerf", QT_TRANSLATE_NOOP("StackMold", "Laser kerf")),
+                   ("Clearance", QT_TRANSLATE_NOOP("StackMold", "Box clearance")),
+                   ("BedWidth", QT_TRANSLATE_NOOP("StackMold", "Bed width")),
+                   ("BedHeight", QT_TRANSLATE_NOOP("StackMold", "Bed height")),
+                   ("GridSpacing", QT_TRANSLATE_NOOP("StackMold", "Break-away grid")),
+                   ("VentDiameter", QT_TRANSLATE_NOOP("StackMold", "Vent diameter")))
+BRUSH_MODES = ("depth", "chord")
 
 
-class PlannerTaskPanel(OkApplyCancel):   # Ok, Apply (calls apply()), Cancel
+def _tip(obj, prop):
+    try:
+        return obj.getDocumentationOfProperty(prop)
+    except Exception:
+        return ""
+
+
+def _mold_rows(planner):
+    """[(part name, 'FaceN', material, depth, mode)] of the planner's brushes
+    (empty when its brush lists are out of step: the status says why)."""
+    try:
+        return [(o.Name, sub, m, float(d), mode) for (o, sub), m, d, mode in po.brush_rows(planner)]
+    except StackMoldError:
+        return []
+
+
+class PlannerTaskPanel(OkApplyCancel):
+    # OK and Cancel on top: three standard buttons do not fit the Combo View,
+    # so Apply is a button of the panel (clicked(Apply) still applies).
+    BUTTONS = ("Ok", "Cancel")
+
     def __init__(self, planner):
         self.planner = planner
+        self.library, problem = W.material_library(planner)
+        names = self.library.names()
         self.form = QtGui.QWidget()
-        self.form.setWindowTitle(f"Mold: {planner.Label}")
+        self.form.setWindowTitle(tr("Mold") + f": {planner.Label}")
         lay = QtGui.QVBoxLayout(self.form)
 
-        parts = QtGui.QGroupBox("Parts and materials (later parts override earlier ones)")
-        pl = QtGui.QFormLayout(parts)
+        parts, pl = W.group(tr("Parts and materials"))
+        pl.addRow(W.note(tr("Later parts override earlier ones where they overlap.")))
         self.material_boxes = []
         mats = list(planner.Materials) + [""] * (len(planner.Parts) - len(planner.Materials))
         for o, m in zip(planner.Parts, mats):
-            c = QtGui.QComboBox()
-            c.addItems(DEFAULT.names())
-            if m and c.findText(m) < 0:
-                c.addItem(m)
-            c.setCurrentIndex(max(c.findText(m), 0))
+            c = W.material_combo(names, m or None)
+            W.color_materials(c, self.library)
             pl.addRow(o.Label, c)
             self.material_boxes.append(c)
+        self.materials_note = W.note(problem)
+        self.materials_note.setVisible(bool(problem))
+        pl.addRow(self.materials_note)
         lay.addWidget(parts)
 
-        params = QtGui.QGroupBox("Mold")
-        fl = QtGui.QFormLayout(params)
+        params, fl = W.group(tr("Mold"))
         self.lengths = {}
         for name, text in PLANNER_LENGTHS:
-            self.lengths[name] = quantity_box(getattr(planner, name).Value)
-            fl.addRow(text, self.lengths[name])
-        row, self.direction = _vector_row(planner.CastDirection)
-        fl.addRow("Cast direction", row)
-        self.time_limit = QtGui.QDoubleSpinBox()
-        self.time_limit.setRange(0.1, 3600)
-        self.time_limit.setSuffix(" s")
-        self.time_limit.setValue(planner.TimeLimit)
-        fl.addRow("Planning time limit", self.time_limit)
+            self.lengths[name] = W.length(getattr(planner, name).Value, tip=_tip(planner, name))
+            fl.addRow(tr(text), self.lengths[name])
+        self.direction = W.add_vector(fl, tr("Cast direction"), planner.CastDirection, unit="",
+                                      tip=_tip(planner, "CastDirection"))
+        self.time_limit = W.number(planner.TimeLimit, 0.1, 3600, 1, " s")
+        fl.addRow(tr("Planning time limit"), self.time_limit)
         lay.addWidget(params)
 
-        prev = QtGui.QGroupBox("Cast preview")
-        vl = QtGui.QVBoxLayout(prev)
-        self.show_preview = QtGui.QCheckBox("Show the cast object beside the original")
+        # Brushes: faces picked on the model, each with its material and depth.
+        brushes, bl = W.group(tr("Brushes"))
+        bl.addRow(W.note(tr("Paint another material onto faces of the model: press Add and click the faces.")))
+        self.brush = {}     # (part name, face) -> (material, depth, mode)
+        self.brush_list = FaceList(planner, self._describe_brush, on_change=self._brushes_changed,
+                                   add_tip=tr("Pick faces of the model to brush with the material below; "
+                                              "press again to stop"))
+        bl.addRow(self.brush_list.widget)
+        self.brush_material = W.material_combo(names, "silicone_red" if "silicone_red" in names else None)
+        W.color_materials(self.brush_material, self.library)
+        bl.addRow(tr("Material"), self.brush_material)
+        self.brush_depth = W.length(2.0, 0.01, 1000.0, tip=tr("How far the brushed material reaches into the part"))
+        bl.addRow(tr("Depth"), self.brush_depth)
+        self.brush_mode = W.combo(BRUSH_MODES, "depth")
+        self.brush_mode.setToolTip(tr("depth: the given depth into the part; chord: up to the chord of the face"))
+        bl.addRow(tr("Mode"), self.brush_mode)
+        lay.addWidget(brushes)
+        for r in _mold_rows(planner):
+            self.brush[(r[0], r[1])] = tuple(r[2:])
+        self.brush_list.set_rows([(r[0], r[1]) for r in _mold_rows(planner)])
+        self.brush_list.list.itemSelectionChanged.connect(self._show_selected_brush)
+        self.brush_material.activated.connect(self._edit_selected_brushes)
+        self.brush_mode.activated.connect(self._edit_selected_brushes)
+        self.brush_depth.editingFinished.connect(self._edit_selected_brushes)
+
+        inserts, il = W.group(tr("Inserts"))
+        il.addRow(W.note(tr("Faces reproduced by a printed insert instead of the stair-stepped sheets.")))
+        self.insert_list = FaceList(planner, add_tip=tr("Pick faces of the model to reproduce with an insert; "
+                                                        "press again to stop"))
+        self.insert_list.set_rows([(o.Name, s) for o, s in po.flat_subs(planner.HighFidelityFaces)])
+        il.addRow(self.insert_list.widget)
+        lay.addWidget(inserts)
+        # Picking for one list stops the other: one gate at a time.
+        self.brush_list.add.toggled.connect(lambda on: on and self.insert_list.stop())
+        self.insert_list.add.toggled.connect(lambda on: on and self.brush_list.stop())
+
+        prev, vl = W.group(tr("Cast preview"))
+        self.show_preview = QtGui.QCheckBox(tr("Show the cast"))
+        self.show_preview.setToolTip(tr("Show the object as this mold casts it beside the original"))
         self.show_preview.setChecked(bool(planner.ShowPreview))
-        vl.addWidget(self.show_preview)
-        self.deviation = QtGui.QLabel()
-        self.deviation.setWordWrap(True)
-        vl.addWidget(self.deviation)
+        vl.addRow(self.show_preview)
+        self.deviation = W.note()
+        vl.addRow(self.deviation)
         lay.addWidget(prev)
 
-        self.status = QtGui.QLabel()
-        self.status.setWordWrap(True)
+        self.status = W.note()
         lay.addWidget(self.status)
+        self.apply_button = W.button(tr("Apply"), tr("Apply the values and recompute the mold, keeping this "
+                                                     "panel open (Cancel still puts the old values back)"))
+        self.apply_button.clicked.connect(self.apply)
+        lay.addWidget(self.apply_button)
         self.original = self._values()
         self.refresh()
 
+    # ---------------------------------------------------------- brushes
+    def _describe_brush(self, part, face):
+        m, d, mode = self.brush.get((part.Name, face), (self.brush_material.currentText(),
+                                                        W.value_of(self.brush_depth), self.brush_mode.currentText()))
+        how = f"{d:g} mm" if mode == "depth" else tr("to the chord")
+        return f"{part.Label} · {face}: {m}, {how}"
+
+    def _brushes_changed(self):
+        rows = set(self.brush_list.rows)
+        for key in rows - set(self.brush):
+            self.brush[key] = (self.brush_material.currentText(), W.value_of(self.brush_depth),
+                               self.brush_mode.currentText())
+        for key in set(self.brush) - rows:
+            del self.brush[key]
+        self.brush_list.refresh_texts()
+
+    def _show_selected_brush(self):
+        sel = self.brush_list.selected()
+        if not sel:
+            return
+        m, d, mode = self.brush[self.brush_list.rows[sel[0]]]
+        self.brush_material.setCurrentIndex(max(self.brush_material.findText(m), 0))
+        W.set_value(self.brush_depth, d)
+        self.brush_mode.setCurrentIndex(max(self.brush_mode.findText(mode), 0))
+
+    def _edit_selected_brushes(self, *_args):
+        for i in self.brush_list.selected():
+            self.brush[self.brush_list.rows[i]] = (self.brush_material.currentText(), W.value_of(self.brush_depth),
+                                                   self.brush_mode.currentText())
+        self.brush_list.refresh_texts()
+
+    def stop_picking(self):
+        self.brush_list.stop()
+        self.insert_list.stop()
+
+    # ---------------------------------------------------------- values
     def _values(self):
         p = self.planner
         out = {name: getattr(p, name).Value for name in self.lengths}
         out.update(Materials=list(p.Materials), CastDirection=FreeCAD.Vector(p.CastDirection),
-                   TimeLimit=float(p.TimeLimit), ShowPreview=bool(p.ShowPreview))
+                   TimeLimit=float(p.TimeLimit), ShowPreview=bool(p.ShowPreview),
+                   Brushes=_mold_rows(p), Inserts=[(o.Name, s) for o, s in po.flat_subs(p.HighFidelityFaces)])
         return out
 
     def refresh(self):
         """Show the planner's status and deviation as they are now."""
         p = self.planner
-        self.status.setText(p.Status or "Not planned yet: press Apply or OK to plan.")
+        W.set_note(self.status, p.Status or tr("Not planned yet: press Apply or OK to plan."))
         if p.SheetCount and p.MaxDeviation.Value > 0:
             at = p.DeviationAt
-            self.deviation.setText(f"Largest deviation {p.MaxDeviation.Value:.2f} mm at "
-                                   f"({at.x:.1f}, {at.y:.1f}, {at.z:.1f}), mean {p.MeanDeviation.Value:.2f} mm")
+            W.set_note(self.deviation, tr("Largest deviation") + f" {p.MaxDeviation.Value:.2f} mm "
+                       + tr("at") + f" ({at.x:.1f}, {at.y:.1f}, {at.z:.1f}), "
+                       + tr("mean") + f" {p.MeanDeviation.Value:.2f} mm")
         else:
-            self.deviation.setText("Deviation: not measured yet")
+            W.set_note(self.deviation, tr("Deviation: not measured yet"))
 
     def _set(self, values):
         p = self.planner
+        doc = p.Document
         if list(p.Materials) != values["Materials"]:
             p.Materials = values["Materials"]
         for name in self.lengths:
@@ -120,12 +214,21 @@ class PlannerTaskPanel(OkApplyCancel):   # Ok, Apply (calls apply()), Cancel
             p.TimeLimit = values["TimeLimit"]
         if bool(p.ShowPreview) != values["ShowPreview"]:
             p.ShowPreview = values["ShowPreview"]
+        if sorted(_mold_rows(p)) != sorted(values["Brushes"]):
+            make.clear_brushes(p)
+            for name, face, m, d, mode in values["Brushes"]:
+                make.brush(p, doc.getObject(name), [face], m, d, mode)
+        have = [(o.Name, s) for o, s in po.flat_subs(p.HighFidelityFaces)]
+        if sorted(have) != sorted(values["Inserts"]):
+            p.HighFidelityFaces = [(doc.getObject(n), s) for n, s in values["Inserts"] if doc.getObject(n)]
 
     def _form_values(self):
-        out = {name: quantity_value(box) for name, box in self.lengths.items()}
+        out = {name: W.value_of(box) for name, box in self.lengths.items()}
         out.update(Materials=[c.currentText() for c in self.material_boxes],
-                   CastDirection=FreeCAD.Vector(*[b.value() for b in self.direction]),
-                   TimeLimit=self.time_limit.value(), ShowPreview=self.show_preview.isChecked())
+                   CastDirection=W.vector_value(self.direction),
+                   TimeLimit=self.time_limit.value(), ShowPreview=self.show_preview.isChecked(),
+                   Brushes=[key + tuple(self.brush[key]) for key in self.brush_list.rows],
+                   Inserts=list(self.insert_list.rows))
         return out
 
     def _commit(self, values, title="Edit mold"):
@@ -133,53 +236,172 @@ class PlannerTaskPanel(OkApplyCancel):   # Ok, Apply (calls apply()), Cancel
         doc.openTransaction(title)
         try:
             self._set(values)
+        except StackMoldError:
+            doc.abortTransaction()
+            raise
+        try:
             doc.recompute()
         finally:
             doc.commitTransaction()
 
+    def _try_commit(self, values, title="Edit mold"):
+        try:
+            self._commit(values, title)
+        except StackMoldError as exc:
+            W.set_note(self.status, str(exc))
+            return False
+        return True
+
     def apply(self):
         """Apply and recompute, keeping the panel open."""
-        self._commit(self._form_values())
-        self.refresh()
+        if self._try_commit(self._form_values()):
+            self.refresh()
 
     def accept(self):
-        self._commit(self._form_values())
+        if not self._try_commit(self._form_values()):
+            return False       # the panel stays open with the reason
+        self.stop_picking()
         Gui.ActiveDocument.resetEdit()
         return True
 
     def reject(self):
+        self.stop_picking()
         if self._values() != self.original:
-            self._commit(self.original, "Cancel mold edit")
+            self._try_commit(self.original, "Cancel mold edit")
         Gui.ActiveDocument.resetEdit()
         return True
+
+
+def _shape(kind):
+    return children.component_shape(kind) or "box"
+
+
+def _standard(kind):
+    """{property: mm} of a kind's standard size ({} for box and cylinder, which have none)."""
+    from ..core import components
+    spec = components.KINDS.get(kind, {})
+    out = {}
+    for prop, key in children.FIXTURE_DIMENSIONS:
+        if prop in _dims_for(kind) and key in spec:
+            out[prop] = float(spec[key])
+    return out
+
+
+def _dims_for(kind):
+    return ("Diameter", "Height") if _shape(kind) == "cylinder" else ("Width", "Depth", "Height")
+
+
+def describe_size(kind, dims):
+    """'Ø 5 x 8.6 mm' or '6 x 6 x 5 mm' (width x depth x height)."""
+    if not dims:
+        return ""
+    if _shape(kind) == "cylinder":
+        return f"Ø {dims.get('Diameter', 0):g} x {dims.get('Height', 0):g} mm"
+    return " x ".join(f"{dims.get(p, 0):g}" for p in ("Width", "Depth", "Height")) + " mm"
 
 
 class FixtureTaskPanel:
     def __init__(self, fixture):
         self.fixture = fixture
+        self.planner = getattr(fixture, "Planner", None)
         self.form = QtGui.QWidget()
-        self.form.setWindowTitle(f"Component: {fixture.Label}")
-        fl = QtGui.QFormLayout(self.form)
+        self.form.setWindowTitle(tr("Component") + f": {fixture.Label}")
+        lay = QtGui.QVBoxLayout(self.form)
+
+        comp, cl = W.group(tr("Component"))
         self.cid = QtGui.QLineEdit(fixture.ComponentId)
-        fl.addRow("Id", self.cid)
-        self.kind = QtGui.QComboBox()
-        self.kind.addItems(list(fixture.getEnumerationsOfProperty("Kind")))
-        self.kind.setCurrentIndex(max(self.kind.findText(str(fixture.Kind)), 0))
-        fl.addRow("Kind", self.kind)
-        self.dims = {}
+        self.cid.setMinimumWidth(W.FIELD_MIN_WIDTH)
+        cl.addRow(tr("Id"), self.cid)
+        self.kind = W.combo(list(fixture.getEnumerationsOfProperty("Kind")), str(fixture.Kind))
+        cl.addRow(tr("Kind"), self.kind)
+        lay.addWidget(comp)
+
+        size, sl = W.group(tr("Size"))
+        self.standard = QtGui.QCheckBox(tr("Standard size"))
+        self.standard.setToolTip(tr("Use the kind's standard size from the component library"))
+        sl.addRow(self.standard)
+        self.standard_note = W.note()
+        sl.addRow(self.standard_note)
+        self.dims, self._dim_rows = {}, {}
         for prop, _key in children.FIXTURE_DIMENSIONS:
-            self.dims[prop] = quantity_box(getattr(fixture, prop).Value)
-            fl.addRow(f"{prop} (0 = standard)", self.dims[prop])
-        self.clearance = quantity_box(fixture.Clearance.Value)
-        fl.addRow("Clearance", self.clearance)
-        row, self.point = _vector_row(fixture.Point)
-        fl.addRow("Position", row)
-        row, self.normal = _vector_row(fixture.Normal)
-        fl.addRow("Axis (outward)", row)
+            row = QtGui.QWidget()
+            rl = W.form(row)
+            rl.setContentsMargins(0, 0, 0, 0)
+            self.dims[prop] = W.length(getattr(fixture, prop).Value, tip=_tip(fixture, prop))
+            rl.addRow(tr(prop), self.dims[prop])
+            sl.addRow(row)
+            self._dim_rows[prop] = row
+        self.clearance = W.length(fixture.Clearance.Value, tip=_tip(fixture, "Clearance"))
+        sl.addRow(tr("Clearance"), self.clearance)
+        lay.addWidget(size)
+
+        pos, pl = W.group(tr("Position"))
+        self.pick = W.button(tr("Pick on the model"), tr("Click a face of the model: the component goes "
+                                                        "there, its axis along the face's outward normal"),
+                             checkable=True)
+        pl.addRow(self.pick)
+        self.point = W.add_vector(pl, tr("Point"), fixture.Point, unit="mm", tip=_tip(fixture, "Point"))
+        self.normal = W.add_vector(pl, tr("Axis (outward)"), fixture.Normal, unit="", tip=_tip(fixture, "Normal"))
+        lay.addWidget(pos)
+        self.status = W.note()
+        lay.addWidget(self.status)
+
+        self.picker = FacePicker(self.planner, self._picked) if self.planner is not None else None
+        self.pick.setEnabled(self.picker is not None)
+        self.pick.toggled.connect(self._toggle_pick)
+        given = {p: getattr(fixture, p).Value for p in _dims_for(str(fixture.Kind))}
+        self._show_kind(str(fixture.Kind), use_standard=not any(v > 0 for v in given.values()))
+        self.kind.currentIndexChanged.connect(lambda _i: self._show_kind(self.kind.currentText(), True))
+        self.standard.toggled.connect(self._standard_toggled)
+
+    def _show_kind(self, kind, use_standard):
+        std = _standard(kind)
+        for prop, row in self._dim_rows.items():
+            row.setVisible(prop in _dims_for(kind))
+        self.standard.setVisible(bool(std))
+        self.standard.setChecked(bool(std) and use_standard)
+        if std:
+            W.set_note(self.standard_note, tr("Standard size of") + f" {kind}: {describe_size(kind, std)}")
+        else:
+            W.set_note(self.standard_note, tr("Give the size of the component") + ": "
+                       + ", ".join(tr(p) for p in _dims_for(kind)))
+        self._standard_toggled(self.standard.isChecked())
+
+    def _standard_toggled(self, on):
+        std = _standard(self.kind.currentText())
+        for prop in _dims_for(self.kind.currentText()):
+            box = self.dims[prop]
+            if on and prop in std:
+                W.set_value(box, std[prop])      # show the actual standard value
+            box.setEnabled(not on)
+
+    def _toggle_pick(self, on):
+        if self.picker is None:
+            return
+        if on:
+            self.picker.start()
+        else:
+            self.picker.stop()
+
+    def _picked(self, part, face, point):
+        W.set_vector(self.point, point)
+        try:
+            W.set_vector(self.normal, face_normal(part, face, point))
+        except Exception:       # a mesh has no face surface: keep the axis
+            pass
+        W.set_note(self.status, tr("Picked") + f" {part.Label} · {face}")
+        self.pick.setChecked(False)
+
+    def dimensions(self):
+        """{property: mm} to store: 0 everywhere for the standard size, else the fields of the kind."""
+        kind = self.kind.currentText()
+        use = () if _standard(kind) and self.standard.isChecked() else _dims_for(kind)
+        return {prop: (W.value_of(box) if prop in use else 0.0) for prop, box in self.dims.items()}
 
     def accept(self):
         fx = self.fixture
         doc = fx.Document
+        self.stop_picking()
         doc.openTransaction("Edit component")
         try:
             if fx.ComponentId != self.cid.text():
@@ -187,14 +409,13 @@ class FixtureTaskPanel:
                 fx.Label = self.cid.text()
             if str(fx.Kind) != self.kind.currentText():
                 fx.Kind = self.kind.currentText()
-            for prop, box in self.dims.items():
-                v = quantity_value(box)
+            for prop, v in self.dimensions().items():
                 if abs(getattr(fx, prop).Value - v) > 1e-12:
                     setattr(fx, prop, v)
-            if abs(fx.Clearance.Value - quantity_value(self.clearance)) > 1e-12:
-                fx.Clearance = quantity_value(self.clearance)
-            p = FreeCAD.Vector(*[b.value() for b in self.point])
-            n = FreeCAD.Vector(*[b.value() for b in self.normal])
+            if abs(fx.Clearance.Value - W.value_of(self.clearance)) > 1e-12:
+                fx.Clearance = W.value_of(self.clearance)
+            p = W.vector_value(self.point)
+            n = W.vector_value(self.normal)
             if (p - fx.Point).Length > 1e-12:
                 fx.Point = p
             if n.Length > 0 and (n - fx.Normal).Length > 1e-12:
@@ -205,6 +426,12 @@ class FixtureTaskPanel:
         Gui.ActiveDocument.resetEdit()
         return True
 
+    def stop_picking(self):
+        if self.picker is not None:
+            self.pick.setChecked(False)
+            self.picker.stop()
+
     def reject(self):
+        self.stop_picking()
         Gui.ActiveDocument.resetEdit()
         return True

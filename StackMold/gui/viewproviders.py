@@ -27,10 +27,16 @@ class _EditsInTaskPanel:
         if mode != 0:
             return None
         from . import taskpanels
-        Gui.Control.showDialog(getattr(taskpanels, self.PANEL)(vobj.Object))
+        self.panel = getattr(taskpanels, self.PANEL)(vobj.Object)
+        Gui.Control.showDialog(self.panel)
         return True
 
     def unsetEdit(self, vobj, mode=0):
+        # Closing the panel any way ends its face picking (gate, unpickable mold).
+        panel, self.panel = getattr(self, "panel", None), None
+        stop = getattr(panel, "stop_picking", None)
+        if stop is not None:
+            stop()
         Gui.Control.closeDialog()
         return True
 

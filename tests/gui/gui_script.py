@@ -204,7 +204,7 @@ def main():
     doc.commitTransaction()
     first = list(fx.Layers)
     fp = FixtureTaskPanel(fx)
-    fp.point[2].setValue(22.5)
+    fp.point[2].setProperty("rawValue", 22.5)   # a length field (Gui::QuantitySpinBox)
     fp.accept()
     check("fixture panel moves it", list(fx.Layers) != first and len(fx.Layers) == 2
           and not fx.Shape.isNull(), (first, list(fx.Layers)))
