@@ -74,6 +74,23 @@ class PlannerTaskPanel(OkApplyCancel):
             W.color_materials(c, self.library)
             pl.addRow(o.Label, c)
             self.material_boxes.append(c)
+        # The user's own materials (MaterialsFile): picked here, listed at once.
+        self.materials_file = QtGui.QLineEdit(str(planner.MaterialsFile or ""))
+        self.materials_file.setMinimumWidth(W.FIELD_MIN_WIDTH)
+        self.materials_file.setPlaceholderText(tr("none: the built-in library"))
+        self.materials_file.setToolTip(_tip(planner, "MaterialsFile"))
+        browse = QtGui.QToolButton()
+        browse.setText("...")
+        browse.setToolTip(tr("Choose a JSON or TOML file of your own materials"))
+        browse.clicked.connect(self._browse_materials)
+        row = QtGui.QWidget()
+        rl = QtGui.QHBoxLayout(row)
+        rl.setContentsMargins(0, 0, 0, 0)
+        rl.addWidget(self.materials_file)
+        rl.addWidget(browse)
+        pl.addRow(QtGui.QLabel(tr("Your materials file")))
+        pl.addRow(row)
+        self.materials_file.editingFinished.connect(self.reload_materials)
         self.materials_note = W.note(problem)
         self.materials_note.setVisible(bool(problem))
         pl.addRow(self.materials_note)
@@ -144,6 +161,37 @@ class PlannerTaskPanel(OkApplyCancel):
         self.original = self._values()
         self.refresh()
 
+    # ---------------------------------------------------------- materials
+    def _browse_materials(self):
+        path, _f = QtGui.QFileDialog.getOpenFileName(self.form, tr("Your materials file"),
+                                                     self.materials_file.text(), "Materials (*.json *.toml)")
+        if path:
+            self.materials_file.setText(path)
+            self.reload_materials()
+
+    def reload_materials(self):
+        """List the library with the file now named (its problem shown, if any)."""
+        from ..core.errors import StackMoldError as _E
+        from ..core.materials import MaterialLibrary
+        lib, problem = MaterialLibrary(), ""
+        path = self.materials_file.text().strip()
+        if path:
+            try:
+                lib.load_file(path)
+            except (_E, OSError) as exc:
+                problem = tr("Your materials file could not be read") + f": {exc}"
+        self.library = lib
+        for c in self.material_boxes + [self.brush_material]:
+            current = c.currentText()
+            c.clear()
+            c.addItems(lib.names())
+            if current and c.findText(current) < 0:
+                c.addItem(current)
+            c.setCurrentIndex(max(c.findText(current), 0))
+            W.color_materials(c, lib)
+        W.set_note(self.materials_note, problem)
+        self.materials_note.setVisible(bool(problem))
+
     # ---------------------------------------------------------- brushes
     def _describe_brush(self, part, face):
         m, d, mode = self.brush.get((part.Name, face), (self.brush_material.currentText(),
@@ -185,7 +233,7 @@ class PlannerTaskPanel(OkApplyCancel):
         out = {name: getattr(p, name).Value for name in self.lengths}
         out.update(Materials=list(p.Materials), CastDirection=FreeCAD.Vector(p.CastDirection),
                    TimeLimit=float(p.TimeLimit), ShowPreview=bool(p.ShowPreview),
-                   Brushes=_mold_rows(p), Inserts=[(o.Name, s) for o, s in po.flat_subs(p.HighFidelityFaces)])
+                   MaterialsFile=str(p.MaterialsFile or ""), Brushes=_mold_rows(p), Inserts=[(o.Name, s) for o, s in po.flat_subs(p.HighFidelityFaces)])
         return out
 
     def refresh(self):
@@ -203,6 +251,8 @@ class PlannerTaskPanel(OkApplyCancel):
     def _set(self, values):
         p = self.planner
         doc = p.Document
+        if str(p.MaterialsFile or "") != values["MaterialsFile"]:
+            p.MaterialsFile = values["MaterialsFile"]
         if list(p.Materials) != values["Materials"]:
             p.Materials = values["Materials"]
         for name in self.lengths:
@@ -227,7 +277,7 @@ class PlannerTaskPanel(OkApplyCancel):
         out.update(Materials=[c.currentText() for c in self.material_boxes],
                    CastDirection=W.vector_value(self.direction),
                    TimeLimit=self.time_limit.value(), ShowPreview=self.show_preview.isChecked(),
-                   Brushes=[key + tuple(self.brush[key]) for key in self.brush_list.rows],
+                   MaterialsFile=self.materials_file.text().strip(), Brushes=[key + tuple(self.brush[key]) for key in self.brush_list.rows],
                    Inserts=list(self.insert_list.rows))
         return out
 

@@ -158,6 +158,13 @@ def main():
     sheets = [o for o in planner.InList if children.is_mold_part(o) and o.Kind == "sheet"]
     check("mold built", bool(sheets), planner.Status)
 
+    # The user's materials file feeds the material picker.
+    mfile = os.path.join(OUT, "my-materials.json")
+    with open(mfile, "w") as f:
+        json.dump({"my_silicone": {"kind": "silicone", "color": "#ff8800", "density_g_per_ml": 1.1,
+                                   "cure_minutes": 240.0, "pot_life_minutes": 30.0}}, f)
+    planner.MaterialsFile = mfile
+
     # ---- the planner panel, opened as a double-click does
     Gui.ActiveDocument.setEdit(planner.Name)
     process_events(0.5)
@@ -168,6 +175,9 @@ def main():
           {n: b.metaObject().className() for n, b in panel.lengths.items()})
     check("material picker from the library", panel.material_boxes[1].currentText() == "silicone_blue"
           and panel.material_boxes[0].count() >= 5, [c.currentText() for c in panel.material_boxes])
+    check("picker lists the user's materials", panel.material_boxes[0].findText("my_silicone") >= 0
+          and panel.brush_material.findText("my_silicone") >= 0 and not panel.materials_note.isVisible(),
+          [panel.material_boxes[0].itemText(i) for i in range(panel.material_boxes[0].count())])
     panel_fits("planner", mw, panel.form)
     panel.reject()
     process_events()
