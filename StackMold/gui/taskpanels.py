@@ -52,6 +52,67 @@ def _mold_rows(planner):
         return []
 
 
+def _ref(obj):
+    return f"App.getDocument({obj.Document.Name!r}).getObject({obj.Name!r})"
+
+
+def plain(values):
+    """The panel's values as plain Python (tuples for vectors), for a macro line."""
+    out = dict(values)
+    v = out["CastDirection"]
+    out["CastDirection"] = (float(v[0]), float(v[1]), float(v[2]))
+    out["Brushes"] = [tuple(r) for r in out["Brushes"]]
+    out["Inserts"] = [tuple(r) for r in out["Inserts"]]
+    return out
+
+
+# What the last edit_mold run by Gui.doCommand raised (doCommand gives nothing back).
+_last = {}
+
+
+def edit_mold(planner, values):
+    """Set what the planner panel edits and recompute: `values` as plain()
+    gives them (lengths in mm, CastDirection (x, y, z), Materials,
+    MaterialsFile, TimeLimit, ShowPreview, Brushes [(part, 'FaceN',
+    material, depth, mode)], Inserts [(part, 'FaceN')]); only what changed
+    is set. The panel runs it through Gui.doCommand (one undo step)."""
+    _last.clear()
+    try:
+        set_values(planner, values)
+        planner.Document.recompute()
+    except BaseException as exc:
+        _last["error"] = exc
+        raise
+    return planner
+
+
+def set_values(p, values):
+    doc = p.Document
+    if "MaterialsFile" in values and str(p.MaterialsFile or "") != values["MaterialsFile"]:
+        p.MaterialsFile = values["MaterialsFile"]
+    if list(p.Materials) != list(values["Materials"]):
+        p.Materials = list(values["Materials"])
+    for name, _text in PLANNER_LENGTHS:
+        if name in values and abs(getattr(p, name).Value - values[name]) > 1e-12:
+            setattr(p, name, float(values[name]))
+    direction = FreeCAD.Vector(*values["CastDirection"])
+    if (direction - p.CastDirection).Length > 1e-12:
+        p.CastDirection = direction
+    if abs(p.TimeLimit - values["TimeLimit"]) > 1e-12:
+        p.TimeLimit = float(values["TimeLimit"])
+    if bool(p.ShowPreview) != bool(values["ShowPreview"]):
+        p.ShowPreview = bool(values["ShowPreview"])
+    brushes = [tuple(r) for r in values.get("Brushes", ())]
+    if sorted(_mold_rows(p)) != sorted(brushes):
+        make.clear_brushes(p)
+        for name, face, m, d, mode in brushes:
+            make.brush(p, doc.getObject(name), [face], m, d, mode)
+    inserts = [tuple(r) for r in values.get("Inserts", ())]
+    have = [(o.Name, s) for o, s in po.flat_subs(p.HighFidelityFaces)]
+    if sorted(have) != sorted(inserts):
+        p.HighFidelityFaces = [(doc.getObject(n), s) for n, s in inserts if doc.getObject(n)]
+
+
 class PlannerTaskPanel(OkApplyCancel):
     # OK and Cancel on top: three standard buttons do not fit the Combo View,
     # so Apply is a button of the panel (clicked(Apply) still applies).
@@ -248,30 +309,6 @@ class PlannerTaskPanel(OkApplyCancel):
         else:
             W.set_note(self.deviation, tr("Deviation: not measured yet"))
 
-    def _set(self, values):
-        p = self.planner
-        doc = p.Document
-        if str(p.MaterialsFile or "") != values["MaterialsFile"]:
-            p.MaterialsFile = values["MaterialsFile"]
-        if list(p.Materials) != values["Materials"]:
-            p.Materials = values["Materials"]
-        for name in self.lengths:
-            if abs(getattr(p, name).Value - values[name]) > 1e-12:
-                setattr(p, name, values[name])
-        if (values["CastDirection"] - p.CastDirection).Length > 1e-12:
-            p.CastDirection = values["CastDirection"]
-        if abs(p.TimeLimit - values["TimeLimit"]) > 1e-12:
-            p.TimeLimit = values["TimeLimit"]
-        if bool(p.ShowPreview) != values["ShowPreview"]:
-            p.ShowPreview = values["ShowPreview"]
-        if sorted(_mold_rows(p)) != sorted(values["Brushes"]):
-            make.clear_brushes(p)
-            for name, face, m, d, mode in values["Brushes"]:
-                make.brush(p, doc.getObject(name), [face], m, d, mode)
-        have = [(o.Name, s) for o, s in po.flat_subs(p.HighFidelityFaces)]
-        if sorted(have) != sorted(values["Inserts"]):
-            p.HighFidelityFaces = [(doc.getObject(n), s) for n, s in values["Inserts"] if doc.getObject(n)]
-
     def _form_values(self):
         out = {name: W.value_of(box) for name, box in self.lengths.items()}
         out.update(Materials=[c.currentText() for c in self.material_boxes],
@@ -282,17 +319,25 @@ class PlannerTaskPanel(OkApplyCancel):
         return out
 
     def _commit(self, values, title="Edit mold"):
+        """Apply `values` as one undo step, through Gui.doCommand so that the
+        Python console shows the line a macro replays."""
         doc = self.planner.Document
+        Gui.addModule("StackMold.gui.taskpanels")
+        line = f"StackMold.gui.taskpanels.edit_mold({_ref(self.planner)}, {plain(values)!r})"
+        _last.clear()
         doc.openTransaction(title)
+        err = None
         try:
-            self._set(values)
-        except StackMoldError:
+            Gui.doCommand(line)
+        except Exception as exc:     # FreeCAD mostly prints instead of raising
+            err = exc
+        err = _last.get("error", err)
+        if isinstance(err, StackMoldError):
             doc.abortTransaction()
-            raise
-        try:
-            doc.recompute()
-        finally:
-            doc.commitTransaction()
+            raise err
+        doc.commitTransaction()
+        if err is not None:
+            raise err
 
     def _try_commit(self, values, title="Edit mold"):
         try:

@@ -222,6 +222,8 @@ def main():
           and [(o.Name, s) for o, subs in planner.HighFidelityFaces for s in (subs if isinstance(subs, (list, tuple)) else [subs])]
           == [(b.Name, "Face4")], (list(planner.BrushKeys), planner.HighFidelityFaces))
     check("planner panel closed", not Gui.Control.activeDialog())
+    check("panel OK is one undo step", doc.UndoNames[:1] == ["Edit mold"], doc.UndoNames)
+    report["status_after_brush"] = planner.Status
 
     # ---- the fixture panel
     Gui.ActiveDocument.setEdit(fx.Name)
