@@ -369,13 +369,17 @@ class AssignMaterial(_Command):
 
 class BrushMaterial(_Command):
     name, icon, menu = "StackMold_BrushMaterial", "BrushMaterial", "Brush material onto faces"
-    tip = "Paint another material onto the selected faces, a given depth into the part"
+    tip = ("Paint another material onto the selected faces, a given depth into the part; with no face "
+           "selected, pick them through the mold in the mold's panel")
 
     def IsActive(self):
-        return selected_planner() is not None and bool(selected_faces())
+        return selected_planner() is not None
 
     def Activated(self):
         planner = selected_planner()
+        if not selected_faces():      # pick them through the mold, in the panel
+            _pick_in_panel(planner, "brushes")
+            return
         mat = _choose_material("Brush material")
         if not mat:
             return
@@ -386,6 +390,14 @@ class BrushMaterial(_Command):
 
         _do(planner.Document, "Brush material", f"StackMold.gui.commands.brush_faces({_ref(planner)}, "
             f"{_faces_arg(selected_faces())}, {mat!r}, {float(depth)!r})")
+
+
+def _pick_in_panel(planner, what):
+    from .taskpanels import open_for_picking
+    try:
+        open_for_picking(planner, what)
+    except StackMoldError as exc:
+        _report("Pick faces", exc)
 
 
 def picked_point_and_normal():
@@ -428,13 +440,17 @@ class AddComponent(_Command):
 
 class HighFidelity(_Command):
     name, icon, menu = "StackMold_HighFidelity", "HighFidelity", "Mark high-fidelity faces"
-    tip = "Reproduce the selected faces with a printed insert instead of the stair-stepped sheets (toggles)"
+    tip = ("Reproduce the selected faces with a printed insert instead of the stair-stepped sheets (toggles); "
+           "with no face selected, pick them through the mold in the mold's panel")
 
     def IsActive(self):
-        return selected_planner() is not None and bool(selected_faces())
+        return selected_planner() is not None
 
     def Activated(self):
         planner = selected_planner()
+        if not selected_faces():      # pick them through the mold, in the panel
+            _pick_in_panel(planner, "inserts")
+            return
         _do(planner.Document, "Mark high-fidelity faces",
             f"StackMold.gui.commands.toggle_high_fidelity({_ref(planner)}, {_faces_arg(selected_faces())})")
 

@@ -530,3 +530,19 @@ class FixtureTaskPanel:
         self.stop_picking()
         Gui.ActiveDocument.resetEdit()
         return True
+
+
+def open_for_picking(planner, what="brushes"):
+    """Open the planner's panel (or use it, when open) with face picking on
+    for its brushes or its inserts: the mold cannot be clicked, the model's
+    faces can. -> the panel."""
+    vp = planner.ViewObject.Proxy
+    panel = getattr(vp, "panel", None)
+    if panel is None or not Gui.Control.activeDialog():
+        if Gui.Control.activeDialog():
+            raise StackMoldError("another task panel is open", "close it (OK or Cancel), then pick the faces")
+        Gui.ActiveDocument.setEdit(planner.Name)
+        panel = vp.panel
+    faces = panel.brush_list if what == "brushes" else panel.insert_list
+    faces.add.setChecked(True)
+    return panel

@@ -260,6 +260,27 @@ def main():
     check("fixture panel cancel keeps it", str(fx.Kind) == "led5" and (fx.Point - FreeCAD.Vector(0, 5, 5)).Length < 1e-9)
 
 
+    # ---- Brush material with no face selected: the panel opens, picking
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(doc.Name, planner.Name)
+    Gui.runCommand("StackMold_BrushMaterial")
+    process_events()
+    panel = planner.ViewObject.Proxy.panel
+    check("brush command opens the panel picking", bool(Gui.Control.activeDialog()) and panel is not None
+          and panel.brush_list.add.isChecked() and not sheet.ViewObject.Selectable)
+    Gui.Selection.addSelection(doc.Name, sheet.Name, "Face1")
+    Gui.Selection.addSelection(doc.Name, b.Name, "Face6")
+    check("picked from the command", (b.Name, "Face6") in panel.brush_list.rows
+          and (sheet.Name, "Face1") not in panel.brush_list.rows, panel.brush_list.rows)
+    panel.reject()
+    process_events()
+    check("cancel ends picking", sheet.ViewObject.Selectable and list(planner.BrushKeys) == [f"{a.Name}.Face6"],
+          list(planner.BrushKeys))
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(doc.Name, sheet.Name, "Face1")
+    check("no gate after cancel", [o.Name for o in Gui.Selection.getSelection()] == [sheet.Name])
+
+
 def run():
     try:
         main()
