@@ -367,6 +367,34 @@ class PlannerTaskPanel(OkApplyCancel):
         return True
 
 
+def edit_component(fx, values):
+    """Set a fixture's ComponentId, Kind, sizes (Width, Depth, Height,
+    Diameter: 0 = the kind's standard), Clearance, Point (x, y, z) and
+    Normal (x, y, z) from plain values and recompute; only what changed is
+    set. The fixture panel runs it through Gui.doCommand (one undo step)."""
+    _last.clear()
+    try:
+        if "ComponentId" in values and fx.ComponentId != values["ComponentId"]:
+            fx.ComponentId = values["ComponentId"]
+            fx.Label = values["ComponentId"]
+        if "Kind" in values and str(fx.Kind) != values["Kind"]:
+            fx.Kind = values["Kind"]
+        for prop in [p for p, _k in children.FIXTURE_DIMENSIONS] + ["Clearance"]:
+            if prop in values and abs(getattr(fx, prop).Value - float(values[prop])) > 1e-12:
+                setattr(fx, prop, float(values[prop]))
+        p = FreeCAD.Vector(*values.get("Point", fx.Point))
+        n = FreeCAD.Vector(*values.get("Normal", fx.Normal))
+        if (p - fx.Point).Length > 1e-12:
+            fx.Point = p
+        if n.Length > 0 and (n - fx.Normal).Length > 1e-12:
+            fx.Normal = n
+        fx.Document.recompute()
+    except BaseException as exc:
+        _last["error"] = exc
+        raise
+    return fx
+
+
 def _shape(kind):
     return children.component_shape(kind) or "box"
 
@@ -497,27 +525,19 @@ class FixtureTaskPanel:
         fx = self.fixture
         doc = fx.Document
         self.stop_picking()
+        p, n = W.vector_value(self.point), W.vector_value(self.normal)
+        values = dict(ComponentId=self.cid.text(), Kind=self.kind.currentText(), Clearance=W.value_of(self.clearance),
+                      Point=(p.x, p.y, p.z), Normal=(n.x, n.y, n.z), **self.dimensions())
+        Gui.addModule("StackMold.gui.taskpanels")
+        _last.clear()
         doc.openTransaction("Edit component")
         try:
-            if fx.ComponentId != self.cid.text():
-                fx.ComponentId = self.cid.text()
-                fx.Label = self.cid.text()
-            if str(fx.Kind) != self.kind.currentText():
-                fx.Kind = self.kind.currentText()
-            for prop, v in self.dimensions().items():
-                if abs(getattr(fx, prop).Value - v) > 1e-12:
-                    setattr(fx, prop, v)
-            if abs(fx.Clearance.Value - W.value_of(self.clearance)) > 1e-12:
-                fx.Clearance = W.value_of(self.clearance)
-            p = W.vector_value(self.point)
-            n = W.vector_value(self.normal)
-            if (p - fx.Point).Length > 1e-12:
-                fx.Point = p
-            if n.Length > 0 and (n - fx.Normal).Length > 1e-12:
-                fx.Normal = n
-            doc.recompute()
+            Gui.doCommand(f"StackMold.gui.taskpanels.edit_component({_ref(fx)}, {values!r})")
         finally:
             doc.commitTransaction()
+        if "error" in _last:
+            W.set_note(self.status, str(_last["error"]))
+            return False
         Gui.ActiveDocument.resetEdit()
         return True
 

@@ -258,6 +258,18 @@ def main():
     fpanel.reject()
     process_events()
     check("fixture panel cancel keeps it", str(fx.Kind) == "led5" and (fx.Point - FreeCAD.Vector(0, 5, 5)).Length < 1e-9)
+    # Pick again and OK: the component moves there, in one undo step.
+    Gui.ActiveDocument.setEdit(fx.Name)
+    process_events()
+    fpanel = fx.ViewObject.Proxy.panel
+    fpanel.pick.setChecked(True)
+    Gui.Selection.addSelection(doc.Name, a.Name, face, 4.0, 0.0, 6.0)
+    fpanel.accept()
+    process_events()
+    check("fixture panel OK moves it", (fx.Point - FreeCAD.Vector(4, 0, 6)).Length < 1e-9
+          and (fx.Normal - FreeCAD.Vector(0, -1, 0)).Length < 1e-9 and fx.Diameter.Value == 0
+          and doc.UndoNames[:1] == ["Edit component"] and not Gui.Control.activeDialog(),
+          (fx.Point, fx.Normal, doc.UndoNames[:2], fx.Status if hasattr(fx, "Status") else ""))
 
 
     # ---- Brush material with no face selected: the panel opens, picking
