@@ -223,6 +223,16 @@ def main():
           == [(b.Name, "Face4")], (list(planner.BrushKeys), planner.HighFidelityFaces))
     check("planner panel closed", not Gui.Control.activeDialog())
     check("panel OK is one undo step", doc.UndoNames[:1] == ["Edit mold"], doc.UndoNames)
+    console = mw.findChild(QtGui.QPlainTextEdit, "Python console")
+    text = console.toPlainText() if console is not None else ""
+    line = next((l for l in text.splitlines() if "StackMold.gui.taskpanels.edit_mold(App.getDocument('Panels')" in l), "")
+    check("console shows the panel's macro line", "'Face6'" in line, text[-600:])
+    # Replaying that line gives the same mold: nothing changes, nothing is left touched.
+    if line:
+        keys = list(planner.BrushKeys)
+        exec(line.lstrip(">. "), {"StackMold": __import__("StackMold.gui.taskpanels"), "App": FreeCAD})
+        stale = [o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State]
+        check("macro line replays", list(planner.BrushKeys) == keys and not stale, stale)
     report["status_after_brush"] = planner.Status
 
     # ---- the fixture panel
