@@ -116,11 +116,10 @@ class FaceList:
     """A list of picked faces with Add (toggles picking) and Remove. Each row
     is a key (part name, 'FaceN') with a text; `rows` keeps them in order."""
 
-    def __init__(self, planner, describe=None, on_change=None, add_tip="", single=False):
+    def __init__(self, planner, describe=None, on_change=None, add_tip=""):
         self.planner = planner
         self.describe = describe or (lambda part, face: f"{part.Label} · {face}")
         self.on_change = on_change
-        self.single = single
         self.rows = []           # [(part name, face)]
         self.widget = QtGui.QWidget()
         lay = QtGui.QVBoxLayout(self.widget)
