@@ -49,6 +49,49 @@ def _site_packages():
     return path if os.path.isdir(path) else ""
 
 
+def run_in_freecad(script, tmp_path, timeout, screen="1600x1000x24", env_extra=None):
+    """Run `script` in real FreeCAD under Xvfb with the workbench installed
+    the way a user does it (a StackMold link in a temporary HOME's user Mod
+    folder) -> (report the script wrote, log, its output folder). FreeCAD
+    swallows exceptions and exits 0, so the script's own verdict is what counts."""
+    home = tmp_path / "home"
+    home.mkdir()
+    out = tmp_path / "out"
+    result = tmp_path / "result.json"
+    env = dict(os.environ)
+    env.update({"HOME": str(home), "QTWEBENGINE_DISABLE_SANDBOX": "1", "PYTHONPATH": _site_packages(),
+                "STACKMOLD_GUI_RESULT": str(result), "STACKMOLD_GUI_OUT": str(out),
+                "STACKMOLD_GUI_TIMEOUT": str(int(timeout * 0.7))})
+    env.update(env_extra or {})
+    env.pop("XDG_CONFIG_HOME", None)
+    env.pop("XDG_DATA_HOME", None)
+    mod = freecad_env.user_mod_folder(env)
+    assert mod.startswith(str(home)), mod
+    os.makedirs(mod, exist_ok=True)
+    os.symlink(ROOT, os.path.join(mod, "StackMold"))
+    cmd = ["xvfb-run", "-a", "-s", f"-screen 0 {screen}", freecad_env.freecad_gui(), script]
+    try:
+        proc = subprocess.run(cmd, env=env, cwd=str(tmp_path), capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired as exc:
+        pytest.fail(f"FreeCAD did not quit within {timeout} s: {(exc.stdout or '')[-2000:]}")
+    log = (proc.stdout or "")[-4000:] + (proc.stderr or "")[-4000:]
+    assert result.exists(), f"FreeCAD wrote no result (exit {proc.returncode}); log:\n{log}"
+    return json.loads(result.read_text()), log, out
+
+
+def assert_passed(report, log, extra=""):
+    failed = {k: v for k, v in report["checks"].items() if not v["ok"]}
+    assert not report["errors"], "\n".join(report["errors"]) + "\n" + log
+    assert not failed, json.dumps(failed, indent=1) + extra
+    assert report["pass"]
+
+
+def keep_screenshots(out):
+    keep = os.environ.get("STACKMOLD_GUI_KEEP")
+    if keep:   # e.g. to refresh resources/screenshot.png from a real run, or to look at them
+        shutil.copytree(out, keep, dirs_exist_ok=True)
+
+
 def _headless_mold_file(path):
     """A small mold saved by headless FreeCAD (no view providers in it)."""
     lib = freecad_env.probe()["lib"]
@@ -73,45 +116,14 @@ def _headless_mold_file(path):
 
 
 def test_workbench_in_freecad(gui_tools, tmp_path):
-    home = tmp_path / "home"
-    home.mkdir()
-    out = tmp_path / "out"
-    result = tmp_path / "result.json"
     headless = tmp_path / "headless.FCStd"
     _headless_mold_file(headless)
-    env = dict(os.environ)
-    env.update({
-        "HOME": str(home),
-        "QTWEBENGINE_DISABLE_SANDBOX": "1",
-        "PYTHONPATH": _site_packages(),
-        "STACKMOLD_GUI_RESULT": str(result),
-        "STACKMOLD_GUI_OUT": str(out),
-        "STACKMOLD_GUI_TIMEOUT": "200",
-        "STACKMOLD_GUI_OPEN": str(headless),
-    })
-    env.pop("XDG_CONFIG_HOME", None)
-    env.pop("XDG_DATA_HOME", None)
-    mod = freecad_env.user_mod_folder(env)
-    assert mod.startswith(str(home)), mod
-    os.makedirs(mod, exist_ok=True)
-    os.symlink(ROOT, os.path.join(mod, "StackMold"))
-    cmd = ["xvfb-run", "-a", "-s", "-screen 0 1600x1000x24", freecad_env.freecad_gui(), SCRIPT]
-    try:
-        proc = subprocess.run(cmd, env=env, cwd=str(tmp_path), capture_output=True, text=True, timeout=300)
-    except subprocess.TimeoutExpired as exc:
-        pytest.fail(f"FreeCAD did not quit within 300 s: {(exc.stdout or '')[-2000:]}")
-    log = (proc.stdout or "")[-4000:] + (proc.stderr or "")[-4000:]
-    assert result.exists(), f"FreeCAD wrote no result (exit {proc.returncode}); log:\n{log}"
-    report = json.loads(result.read_text())
-    failed = {k: v for k, v in report["checks"].items() if not v["ok"]}
-    assert not report["errors"], "\n".join(report["errors"]) + "\n" + log
-    assert not failed, json.dumps(failed, indent=1)
-    assert report["pass"]
+    report, log, out = run_in_freecad(SCRIPT, tmp_path, 300, env_extra={"STACKMOLD_GUI_TIMEOUT": "200",
+                                                                          "STACKMOLD_GUI_OPEN": str(headless)})
+    assert_passed(report, log)
     assert os.path.getsize(report["files"]["view"]) > 10000
     assert report["files"]["svg"] and all(os.path.exists(f) for f in report["files"]["svg"])
     with open(report["files"]["svg"][0], encoding="utf-8") as f:
         head = f.read(2000)
     assert "<svg" in head and 'width="' in head and "mm" in head
-    keep = os.environ.get("STACKMOLD_GUI_KEEP")
-    if keep:   # e.g. to refresh resources/screenshot.png from a real run
-        shutil.copytree(out, keep, dirs_exist_ok=True)
+    keep_screenshots(out)
