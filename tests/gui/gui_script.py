@@ -14,50 +14,12 @@ import json
 import os
 import sys
 import time
-import traceback
 
-RESULT = os.environ.get("STACKMOLD_GUI_RESULT", "/tmp/stackmold-gui-result.json")
-OUT = os.environ.get("STACKMOLD_GUI_OUT", "/tmp/stackmold-gui-out")
+# the verdict, events and start-up, shared by the GUI test scripts (tests/gui/freecad_script.py)
+sys.path.insert(0, os.environ.get("STACKMOLD_GUI_TESTS", os.getcwd()))
+from freecad_script import OUT, report, check, finish, process_events, start  # noqa: E402
+
 TIMEOUT = float(os.environ.get("STACKMOLD_GUI_TIMEOUT", "240"))
-
-report = {"pass": False, "checks": {}, "errors": [], "files": {}, "timings": {}}
-_done = False
-
-
-def check(name, ok, detail=""):
-    report["checks"][name] = {"ok": bool(ok), "detail": str(detail)[:2000]}
-    return ok
-
-
-def finish():
-    global _done
-    if _done:
-        return
-    _done = True
-    report["pass"] = bool(report["checks"]) and not report["errors"] and all(
-        c["ok"] for c in report["checks"].values())
-    try:
-        with open(RESULT + ".tmp", "w") as f:
-            json.dump(report, f, indent=1)
-        os.replace(RESULT + ".tmp", RESULT)
-    finally:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        try:
-            import FreeCAD
-            for name in list(FreeCAD.listDocuments()):
-                FreeCAD.closeDocument(name)
-        except Exception:
-            pass
-        os._exit(0)
-
-
-def process_events(seconds=0.2):
-    from PySide import QtGui
-    end = time.time() + seconds
-    while time.time() < end:
-        QtGui.QApplication.processEvents()
-        time.sleep(0.02)
 
 
 def main():
@@ -294,22 +256,4 @@ def main():
         FreeCAD.closeDocument(doc.Name)
 
 
-def run():
-    try:
-        main()
-    except Exception:
-        report["errors"].append(traceback.format_exc())
-    finish()
-
-
-def watchdog():
-    report["errors"].append(f"timed out after {TIMEOUT} s (a dialog may have blocked)")
-    finish()
-
-
-# FreeCAD executes this file at start-up (whatever __name__ it gives it).
-os.environ["STACKMOLD_NO_DIALOGS"] = "1"
-from PySide import QtCore  # noqa: E402
-# Run once FreeCAD's event loop is up, so the 3D view is realised.
-QtCore.QTimer.singleShot(500, run)
-QtCore.QTimer.singleShot(int(TIMEOUT * 1000), watchdog)
+start(main, TIMEOUT)

@@ -61,7 +61,8 @@ def run_in_freecad(script, tmp_path, timeout, screen="1600x1000x24", env_extra=N
     env = dict(os.environ)
     env.update({"HOME": str(home), "QTWEBENGINE_DISABLE_SANDBOX": "1", "PYTHONPATH": _site_packages(),
                 "STACKMOLD_GUI_RESULT": str(result), "STACKMOLD_GUI_OUT": str(out),
-                "STACKMOLD_GUI_TIMEOUT": str(int(timeout * 0.7))})
+                "STACKMOLD_GUI_TIMEOUT": str(int(timeout * 0.7)),
+                "STACKMOLD_GUI_TESTS": os.path.join(ROOT, "tests", "gui")})
     env.update(env_extra or {})
     env.pop("XDG_CONFIG_HOME", None)
     env.pop("XDG_DATA_HOME", None)
