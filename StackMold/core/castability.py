@@ -20,6 +20,8 @@ import shapely
 from shapely.geometry import Point, Polygon, MultiPolygon
 from shapely.ops import unary_union, polylabel, nearest_points
 
+from .model import polygons
+
 RULES_2 = "mold-model/2"
 RULES_1 = "mold-model/1"
 
@@ -55,12 +57,7 @@ def thresholds(source=None):
     return out
 
 
-def _polys(geom):
-    if geom is None or geom.is_empty:
-        return []
-    if isinstance(geom, Polygon):
-        return [geom]
-    return [g for g in getattr(geom, "geoms", []) if isinstance(g, Polygon) and not g.is_empty]
+_polys = polygons
 
 
 def _mp(geom):

@@ -139,6 +139,16 @@ class Plan:
         return sum(1 for s in self.steps if s.get("op") in ops)
 
 
+def polygons(geom):
+    """The non-empty polygons of a shapely geometry (a polygon, a multi-part
+    one or a collection from an overlay), as a list."""
+    if geom is None or geom.is_empty:
+        return []
+    if isinstance(geom, Polygon):
+        return [geom]
+    return [g for g in getattr(geom, "geoms", []) if isinstance(g, Polygon) and not g.is_empty]
+
+
 def as_polygon(geom):
     """A single Polygon from a shapely geometry (largest piece if several)."""
     if isinstance(geom, Polygon):

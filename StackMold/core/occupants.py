@@ -27,7 +27,7 @@ from shapely.geometry import Point, Polygon, MultiPolygon
 from shapely.ops import unary_union
 
 from .castability import THRESHOLDS
-from .model import Occupant
+from .model import Occupant, polygons
 
 PLACE_OPS = {"insert_fixture": "fixture", "insert_insert": "insert", "insert_pin": "pin"}
 REMOVE_OPS = {"remove_fixture": "fixture", "remove_insert": "insert", "remove_pin": "pin"}
@@ -375,10 +375,7 @@ def skipped(sim):
 
 # ------------------------------------------------------------ islands
 
-def _pieces(geom):
-    if isinstance(geom, Polygon):
-        return [geom] if not geom.is_empty else []
-    return [p for p in getattr(geom, "geoms", []) if isinstance(p, Polygon) and not p.is_empty]
+_pieces = polygons
 
 
 class _Sheets:

@@ -27,6 +27,7 @@ from shapely.geometry import LineString, Point, Polygon
 from shapely.ops import unary_union
 
 from .segments import loop_gaps, loops_region
+from .model import polygons
 from . import occ
 
 X = occ.lazy("export")
@@ -396,12 +397,7 @@ def check_build(folder, plan=None):
     return res
 
 
-def _polys(g):
-    if g is None or g.is_empty:
-        return []
-    if isinstance(g, Polygon):
-        return [g]
-    return [x for x in getattr(g, "geoms", []) if isinstance(x, Polygon)]
+_polys = polygons
 
 
 def _engraving_check(pid, fname, rec, engrave, inst, P):

@@ -27,6 +27,7 @@ from shapely.ops import unary_union, polylabel
 from shapely.prepared import prep
 
 from ..errors import StackMoldError
+from ..model import polygons
 from ..progress import NULL, Cancelled
 from .. import occ
 from . import labels as L
@@ -238,12 +239,7 @@ def stack_history(plan):
 
 # ----------------------------------------------------------------- helpers
 
-def _polys(geom):
-    if geom is None or geom.is_empty:
-        return []
-    if isinstance(geom, Polygon):
-        return [geom]
-    return [g for g in getattr(geom, "geoms", []) if isinstance(g, Polygon) and not g.is_empty]
+_polys = polygons
 
 
 def _lines(geom):
