@@ -106,16 +106,7 @@ def make_insert_solids(faces, instance, object_solids, thickness=THICKNESS, exte
     from shapely.geometry import Point
     from shapely.ops import unary_union
     notes = notes if notes is not None else []
-    if not faces:
-        raise StackMoldError("no faces chosen for the insert", "select the model faces it should copy")
-    shells = []
-    for f in faces:
-        try:
-            shells.append(S.thicken_face(f, thickness + extend))
-        except RuntimeError:
-            raise StackMoldError("a chosen face cannot be thickened into an insert",
-                                 "pick smoother faces, or split the selection") from None
-    body = S.fuse(shells)
+    body = _thickened(faces, thickness + extend)
     region = cavity_region(instance)
     pieces = []
     # solid by solid: a boolean of a whole compound against the object
@@ -204,19 +195,25 @@ def make_insert_solids(faces, instance, object_solids, thickness=THICKNESS, exte
     return out
 
 
-def make_insert(faces, sheets, thickness=THICKNESS, extend=EXTEND, region=None):
-    """Solid of the insert for OCP `faces`, minus the sheet solids
-    `sheets`; kept inside `region` (a solid, e.g. cavity_region) if given."""
+def _thickened(faces, depth):
+    """The chosen faces thickened by `depth` into one solid, or the user's
+    error naming the fix."""
     if not faces:
         raise StackMoldError("no faces chosen for the insert", "select the model faces it should copy")
     shells = []
     for f in faces:
         try:
-            shells.append(S.thicken_face(f, thickness + extend))
+            shells.append(S.thicken_face(f, depth))
         except RuntimeError:
             raise StackMoldError("a chosen face cannot be thickened into an insert",
                                  "pick smoother faces, or split the selection") from None
-    body = S.fuse(shells)
+    return S.fuse(shells)
+
+
+def make_insert(faces, sheets, thickness=THICKNESS, extend=EXTEND, region=None):
+    """Solid of the insert for OCP `faces`, minus the sheet solids
+    `sheets`; kept inside `region` (a solid, e.g. cavity_region) if given."""
+    body = _thickened(faces, thickness + extend)
     if region is not None:
         body = S.common(body, region)
     if sheets:
