@@ -460,19 +460,32 @@ def floating_islands(g, H, listed, pins):
     return out
 
 
-def make_pin(g, k, piece, pin_id, diameter=None, thickness=None, H=None, liquid=()):
+def make_pin(g, k, piece, pin_id, diameter=None, thickness=None, H=None, liquid=(), others=()):
     """The pin that holds island `piece` of sheet k: the catalog's steel
     dowel, or the thin one for a piece too small to take it; None when
-    neither goes in (see _one_pin)."""
+    neither goes in (see _one_pin). `others`: pins already placed, whose
+    holes the new one must keep clear of in every sheet both cross."""
     sizes = [(diameter, PIN_MARGIN)] if diameter else [(PIN_DIAMETER, PIN_MARGIN), (THIN_PIN_DIAMETER, THIN_PIN_MARGIN)]
     for d, margin in sizes:
-        pin = _one_pin(g, k, piece, pin_id, d, margin, thickness, H, liquid)
+        pin = _one_pin(g, k, piece, pin_id, d, margin, thickness, H, liquid, others)
         if pin is not None:
             return pin
     return None
 
 
-def _one_pin(g, k, piece, pin_id, diameter, margin, thickness=None, H=None, liquid=()):
+def _keep_clear(region, j, r, others):
+    """`region` (where the new pin's axis may go in sheet j) less the
+    neighbourhood of every other pin through sheet j: two holes side by
+    side need a web of sheet between them."""
+    for p in others:
+        a, b = int(p["layers"][0]), int(p["layers"][-1])
+        if a <= j <= b:
+            region = region.difference(Point(float(p["xy"][0]), float(p["xy"][1])).buffer(
+                r + 0.5 * float(p["diameter"]) + PIN_MARGIN, 16))
+    return region
+
+
+def _one_pin(g, k, piece, pin_id, diameter, margin, thickness=None, H=None, liquid=(), others=()):
     """A pin down through island `piece` of sheet k and the sheet pieces
     under it into a held piece or the base plate. When its column meets a
     cavity first and sheet k is the top of the stack (H = k + 1), the pin
@@ -480,7 +493,7 @@ def _one_pin(g, k, piece, pin_id, diameter, margin, thickness=None, H=None, liqu
     nearest frame edge, clamped there. None when neither works."""
     sheets = _sheets(g)
     r = 0.5 * diameter + margin
-    region = piece.buffer(-r)
+    region = _keep_clear(piece.buffer(-r), k, 0.5 * diameter, others)
     if region.is_empty:
         return None
     j = k - 1
@@ -488,7 +501,7 @@ def _one_pin(g, k, piece, pin_id, diameter, margin, thickness=None, H=None, liqu
     while j >= 0:
         nxt = None
         for q, island in sheets.pieces(j):
-            cand = region.intersection(q.buffer(-r))
+            cand = _keep_clear(region.intersection(q.buffer(-r)), j, 0.5 * diameter, others)
             if cand.area > 1e-6:
                 nxt = (cand, island)
                 break
@@ -658,12 +671,13 @@ class Scheduler:
         if dense:
             listed = [self.g.index[x] for x in ids if x in self.g.index]
             while True:
-                floating = floating_islands(self.g, H, listed, self.pins)
+                floating = floating_islands(self.g, H, listed, self._standing_pins())
                 if not floating:
                     break
                 k, piece = floating[0]
                 pin = make_pin(self.g, k, piece, f"pin_{len(self.pins) + 1}", H=H,
-                               liquid=[self.g.polys[i] for i in listed if self.g.layer[i] == H - 1])
+                               liquid=[self.g.polys[i] for i in listed if self.g.layer[i] == H - 1],
+                               others=self._standing_pins())
                 if pin is None:
                     break            # nothing holds it: the verifier names it
                 self.pins.append(pin)
@@ -671,6 +685,12 @@ class Scheduler:
                 if pin.get("anchor") == "bar":
                     self.placed += pin_occupants([pin], self.g.n_layers)   # taken out after the cure
         return steps
+
+    def _standing_pins(self):
+        """Pins in the mold now: every pin into the base plate or a held
+        piece stays; a bar's pin is out again after its cure."""
+        bar_in = {o.id for o in self.placed if o.kind == "pin"}
+        return [p for p in self.pins if p.get("anchor") != "bar" or p["id"] in bar_in]
 
     def after_cure(self, ids):
         self.cured |= set(ids)
