@@ -37,7 +37,7 @@ from . import brushes as selectors
 from . import castability, meshio, slicer
 from .errors import InputError, MeshError, ParameterError
 from .materials import MaterialLibrary
-from .model import Component, Element, Instance, Layer, Layered
+from .model import Component, Element, Instance, Layer, Layered, polygons
 from .progress import NULL, Cancelled
 
 GRID = 1e-6            # mm: the polygon grid of all set operations
@@ -542,6 +542,9 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
             pieces += [(mat, p) for p in geom.geoms]
         if not fills[k].is_empty:
             pieces += [(wax, p) for p in fills[k].geoms]
+        pieces, moved = _absorb_slivers(pieces, options.min_feature)
+        if moved is not None:
+            changed[k] = _union([changed.get(k, MultiPolygon()), moved])
         pieces.sort(key=lambda mp: (round(mp[1].bounds[0], 4), round(mp[1].bounds[1], 4), mp[0],
                                     round(mp[1].area, 4)))
         els = []
@@ -645,6 +648,50 @@ def _regularise(all_regions, options):
             if worst is None or mm > worst[0]:
                 worst = (mm, k, xy)
     return out, worst, changed
+
+
+def _absorb_slivers(pieces, width):
+    """Rule 1 once more, after brushes, lips and fills have split a layer:
+    the parts of a material piece narrower than `width` (what an opening
+    by width/2 takes off) go to the touching piece of another material
+    they share most boundary with, so no element is a sliver a laser
+    cannot cut or a pour cannot fill. Parts touching nothing stay (the
+    sliver warning names them). -> (pieces, moved geometry or None)."""
+    if width <= 0 or len(pieces) < 2:
+        return pieces, None
+    mats = [m for m, _ in pieces]
+    geoms = [g for _, g in pieces]
+    moved = []
+    for i in range(len(geoms)):
+        g = geoms[i]
+        if g.is_empty or not castability.narrow(g, width):
+            continue
+        lost = g.difference(castability.opening(g, width))
+        for q in polygons(lost):
+            if q.area <= 1e-9:
+                continue
+            grown = q.buffer(1e-4)
+            best, shared = None, 0.0
+            for j in range(len(geoms)):
+                if j == i or mats[j] == mats[i] or geoms[j].is_empty:
+                    continue
+                ln = grown.intersection(geoms[j].boundary).length
+                if ln > shared:
+                    best, shared = j, ln
+            if best is None:
+                continue
+            merged = _union([geoms[best], MultiPolygon([q])])
+            if len(merged.geoms) != 1:
+                continue           # would not join up: leave it where it is
+            geoms[best] = merged.geoms[0]
+            geoms[i] = _diff(geoms[i], MultiPolygon([q]))
+            moved.append(q)
+    if not moved:
+        return pieces, None
+    out = []
+    for m, g in zip(mats, geoms):
+        out += [(m, p) for p in polygons(g)]
+    return out, _union([MultiPolygon([q]) for q in moved])
 
 
 def _cut_lips(all_regions, lips):
