@@ -115,7 +115,7 @@ def _vase_shape():
 
 def get(name):
     """The example `name` (see NAMES)."""
-    from .pipeline import ComponentSpec, Options, PartSpec
+    from .options import ComponentSpec, Options, PartSpec
     if name == "figurine":
         a, b = _figurine_shapes()
         return Example(name, "two-colour figurine: feet, body halves, neck and a head wider than the "

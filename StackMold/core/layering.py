@@ -94,7 +94,7 @@ def load_parts(specs, options, progress=NULL):
 
 
 def _load_one(spec, index, options):
-    from .pipeline import BrepText
+    from .options import BrepText
     src = spec.source
     name = spec.name
     if isinstance(src, (str, os.PathLike)):
@@ -415,7 +415,7 @@ def _resolve_brushes(placed, brushes, base_z):
 def make_instance(models, brushes=(), components=(), options=None, progress=NULL,
                   dissolvable=None, force=False):
     """[Model] (+ brushes, components) -> model.Layered in the mold frame."""
-    from .pipeline import Options
+    from .options import Options
     options = (options or Options()).checked()
     models = list(models)
     brushes = list(brushes)

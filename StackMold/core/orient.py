@@ -351,7 +351,7 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
     `time_limit`: the planner's per candidate (default: the options' own,
     at most 2 s); `prune=False` plans every candidate (the exhaustive
     reference the pruning is measured against)."""
-    from .pipeline import Options
+    from .options import Options
     if prefer not in PREFER_WEIGHT_H_PER_MM:
         raise ParameterError(f"--prefer '{prefer}' is not one of {', '.join(PREFER_WEIGHT_H_PER_MM)}",
                              "use speed, balanced or fidelity")

@@ -1321,7 +1321,7 @@ def make_parts(plan, layered=None, options=None, progress=NULL):
     """-> Mold: every part of the mold for `plan` (layered: the 3D side of
     the instance, for fixtures; may be None for a plan read from JSON)."""
     if options is None:
-        from ..pipeline import Options
+        from ..options import Options
         options = Options()
     if not plan.instance.layers:
         raise StackMoldError("the plan has no layers", "slice a model first")
