@@ -11,6 +11,12 @@ class StackMoldWorkbench(Gui.Workbench):
         # FreeCAD runs this file in its own namespace: import here, not at the top.
         import StackMold
         self.__class__.Icon = StackMold.icon("StackMold")
+        try:   # the workbench's translations (resources/translations), in the user's language
+            from StackMold.gui import i18n
+            i18n.add_language_path(Gui)
+        except Exception as exc:
+            import FreeCAD
+            FreeCAD.Console.PrintWarning(f"StackMold: translations not loaded: {exc}\n")
 
     def Initialize(self):
         # First activation: without cadquery/OCP/shapely/svgwrite/ezdxf (an Addon

@@ -434,16 +434,15 @@ def _write_text(path, text):
 def cmd_plan(args):
     from .core import pipeline, planfile
     from .core.describe import describe_plan
-    from .core.progress import PrintProgress
-    progress = PrintProgress() if args.verbose else None
-    from .core.progress import NULL
+    progress = _progress(args, plain=args.verbose)
     if args.json is not None:    # refuse a bad output path before the slow part
         from .core import outdir
         outdir.check_file(args.json, _input_paths(args), overwrite=args.overwrite)
-    layered, opts = _layered(args, progress or NULL)
+    layered, opts = _layered(args, progress)
     for w in layered.warnings:
         print(f"warning: {w}", file=sys.stderr)
-    plan = pipeline.plan(layered.instance, opts, progress or NULL)
+    plan = pipeline.plan(layered.instance, opts, progress)
+    _progress_done()
     _note_orientation(plan)
     inst = plan.instance
     print(f"{len(inst.layers)} layers of {inst.sheet_thickness:g} mm, "
@@ -472,8 +471,8 @@ def cmd_verify(args):
 def _build(args, layered, opts):
     from .core import pipeline
     from .core.describe import describe_plan
-    from .core.progress import PrintProgress
-    progress = PrintProgress()
+    progress = _progress(args)
+    _progress_done()
     for w in layered.warnings:
         print(f"warning: {w}", file=sys.stderr)
     from .core import budget
@@ -496,6 +495,7 @@ def _build(args, layered, opts):
     from .core.fabrication import outputs
     result = outputs.write_outputs(mold, plan, opts.checked(), args.out, progress, step=not args.no_step,
                                    all_stl=args.all_stl, inputs=_input_paths(args))
+    _progress_done()
     print(describe_plan(plan))
     print(f"\nmold written to {os.path.abspath(args.out)} in {time.perf_counter() - _START[0]:.1f} s:")
     for f in getattr(result, "files", []):
@@ -524,7 +524,7 @@ def _check_out(args):
 def cmd_build(args):
     from .core.progress import PrintProgress
     _check_out(args)
-    layered, opts = _layered(args, PrintProgress())
+    layered, opts = _layered(args, _progress(args))
     return _build(args, layered, opts)
 
 
@@ -539,7 +539,7 @@ def cmd_demo(args):
     extras = DEMO_EXTRAS.get(args.example, {})
     args.component, args.insert = extras.get("component", []), extras.get("insert", [])
     _check_out(args)
-    layered, opts = _layered(args, PrintProgress())
+    layered, opts = _layered(args, _progress(args))
     return _build(args, layered, opts)
 
 
@@ -650,6 +650,26 @@ def parser():
 
 
 _START = [time.perf_counter()]   # the build time reported includes slicing
+_SIGNAL_NAMES = {2: "Ctrl-C", 15: "SIGTERM", 1: "SIGHUP"}
+_PROGRESS = []   # the one progress display of this run (core/progress.TerminalProgress)
+
+
+def _progress(args, plain=True):
+    """The run's progress on stderr: in place on a terminal, else plain
+    lines (or nothing when `plain` is False)."""
+    from .core.progress import TerminalProgress, NULL
+    if not _PROGRESS:
+        tp = TerminalProgress(sys.stderr)
+        if not (tp.tty or plain):
+            return NULL
+        _PROGRESS.append(tp)
+    return _PROGRESS[0]
+
+
+def _progress_done():
+    """End the line in place before other output."""
+    if _PROGRESS:
+        _PROGRESS[0].end_line()
 
 
 class Interrupted(KeyboardInterrupt):
@@ -698,10 +718,14 @@ def main(argv=None):
     try:
         return args.func(args)
     except BaseException as exc:
+        _progress_done()
         if _RECEIVED:
             # The signal may surface as another exception (e.g. when it cut
             # into an extension module's import); the unwinding cleaned up.
-            print(f"stackmold: stopped by signal {_RECEIVED[0]}; no half-written output is left", file=sys.stderr)
+            where = _PROGRESS[0].where() if _PROGRESS else ""
+            print(f"stackmold: stopped by signal {_RECEIVED[0]}"
+                  f"{f' ({_SIGNAL_NAMES.get(_RECEIVED[0], _RECEIVED[0])}) during {where}' if where else ''}; "
+                  f"no half-written output is left", file=sys.stderr)
             return 128 + int(_RECEIVED[0])
         if isinstance(exc, StackMoldError):
             print(f"stackmold {args.command}: {exc}", file=sys.stderr)
@@ -720,6 +744,7 @@ def main(argv=None):
             signal.signal(s, h)
         _SIGNALS.clear()
         _RECEIVED.clear()
+        _PROGRESS.clear()
 
 
 if __name__ == "__main__":

@@ -115,6 +115,10 @@ def _ensure_common(obj):
                              ("Stale", "App::PropertyBool", "No longer part of the mold: removed after the recompute")):
         if _add(obj, name, ptype, "StackMold", tip, _OUT):
             obj.setEditorMode(name, 2)
+    if _add(obj, "Outdated", "App::PropertyBool", "StackMold",
+            "The shape is from the last good recompute: the mold's last recompute failed or was cancelled "
+            "(see the mold's Status)", _OUT):
+        obj.setEditorMode("Outdated", 1)
 
 
 def _apply(obj, entry, placement):
@@ -497,3 +501,53 @@ def make_fixture(planner, kind, point, normal, component_id=None, **dims):
     _attach_view(obj, fixture=True)
     planner.touch()
     return obj
+
+
+# ---------------------------------------------------------------- failed recompute
+
+STALE_TRANSPARENCY = 80     # how see-through the parts of a failed mold are drawn
+_STALE_GREY = (0.6, 0.6, 0.6)
+
+
+def _normal_transparency(obj):
+    # as the part view provider draws it (gui/viewproviders.py)
+    return 55 if getattr(obj, "Kind", "") in ("sheet", "box_base", "box_wall") else 0
+
+
+def _look(obj):
+    """In the GUI: a stale part is drawn greyed and see-through, a good one
+    in its own colour."""
+    vo = getattr(obj, "ViewObject", None) if FreeCAD.GuiUp else None
+    if vo is None:
+        return
+    try:
+        color = convert.color_tuple(obj.Color or "#c8b48c")
+        if obj.Outdated:
+            vo.ShapeColor = tuple((c + g) / 2 for c, g in zip(color[:3], _STALE_GREY))
+            vo.Transparency = STALE_TRANSPARENCY
+        else:
+            vo.ShapeColor = color
+            vo.Transparency = _normal_transparency(obj)
+    except Exception:
+        pass
+
+
+def show_state(planner, failed):
+    """Mark the planner's parts and previews as FreeCAD marks the dependents
+    of a failed object: touched (the tree's needs-recompute mark), plus
+    `Outdated` and a greyed, see-through look; `failed=False` clears it.
+    Fixtures are the user's own inputs and stay as they are."""
+    kids = [o for o in planner.InList if (is_mold_part(o) or is_preview(o)) and not o.Stale]
+    for o in kids:
+        if "Outdated" not in o.PropertiesList:
+            _ensure_common(o)
+        if bool(o.Outdated) != bool(failed):
+            o.Outdated = bool(failed)
+            _look(o)
+        if failed and "Touched" not in o.State:
+            o.touch()
+    return kids
+
+
+def is_failed(planner):
+    return "Invalid" in planner.State or bool(getattr(planner, "Outdated", False))

@@ -220,8 +220,13 @@ def export(planner, folder, progress=None):
     res = ensure_result(planner)
     inputs = [planner.Document.FileName] if planner.Document.FileName else []
     from ..core.fabrication import outputs
-    out = outputs.write_outputs(res.mold, res.plan, res.options.checked(), folder,
-                                progress or po.FreeCADProgress(), inputs=inputs)
+    own = progress is None
+    progress = progress or po.FreeCADProgress()
+    try:
+        out = outputs.write_outputs(res.mold, res.plan, res.options.checked(), folder, progress, inputs=inputs)
+    finally:
+        if own:
+            progress.finish()      # the progress display with Cancel closes with the export
     planner.ExportFolder = out.out_dir
     return out
 

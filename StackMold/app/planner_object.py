@@ -416,25 +416,73 @@ def _key(*items):
 
 
 class FreeCADProgress(Progress):
-    """Core progress onto FreeCAD's progress indicator (status bar in the GUI)."""
+    """Core progress onto FreeCAD's progress indicator: the status-bar bar
+    in the GUI, where Esc (confirmed) aborts; printed lines headless. The
+    indicator raises when the user aborted: report() then returns False,
+    and keeps returning False for every later stage (`cancelled`).
+    Inside a recompute FreeCAD 0.20 nests that indicator in its own, where
+    it does nothing: the GUI then sets `ui_factory`, whose object (stage,
+    report -> False when the user cancelled, close) shows the progress
+    with Cancel (gui/progress_dialog.py). `on_report` (a callable or None)
+    runs at each report, e.g. for a test to cancel."""
 
-    def __init__(self):
+    on_report = None       # class-wide hook: called with the progress at each report
+    ui_factory = None      # class-wide: makes the GUI's progress display, or None headless
+
+    def __init__(self, every=0.2):
         self.bar = None
+        factory = FreeCADProgress.ui_factory
+        try:
+            self.ui = factory() if factory is not None else None
+        except Exception:
+            self.ui = None
+        self.cancelled = False
+        self.name, self.total, self.steps = "", 0, 0
+        self.every = every
+        self._last = 0.0
 
     def stage(self, name, total=None):
         self.close()
+        self.name, self.total, self.steps = name, int(total or 0), 0
+        if self.cancelled:
+            return
+        if self.ui is not None:
+            self.ui.stage(name, total)
         try:
             self.bar = FreeCAD.Base.ProgressIndicator()
-            self.bar.start(f"StackMold: {name}", int(total or 0))
+            self.bar.start(f"StackMold: {name}", self.total)
         except Exception:
             self.bar = None
 
+    def cancel(self):
+        self.cancelled = True
+
     def report(self, done, message=""):
-        if self.bar is not None:
-            try:
-                self.bar.next()
-            except Exception:
-                pass
+        hook = FreeCADProgress.on_report
+        if hook is not None:
+            hook(self)
+        if self.cancelled:
+            return False
+        if self.ui is not None and self.ui.report(done, message) is False:
+            self.cancelled = True
+            return False
+        if self.bar is None:
+            return True
+        now = time.perf_counter()
+        # A known total moves the bar one step per unit; an open-ended stage
+        # (the plan search) only pulses it, a few times a second.
+        want = min(int(done), self.total) if self.total else self.steps + (now - self._last >= self.every)
+        try:
+            while self.steps < want:
+                self.steps += 1
+                self._last = now
+                self.bar.next(True)
+        except RuntimeError:     # "abort progress indicator": the user pressed Esc and confirmed
+            self.cancelled = True
+            self.bar = None
+            return False
+        except Exception:
+            pass
         return True
 
     def close(self):
@@ -444,6 +492,19 @@ class FreeCADProgress(Progress):
             except Exception:
                 pass
             self.bar = None
+
+    def finish(self):
+        """The recompute is over: close the GUI's display too."""
+        self.close()
+        if self.ui is not None:
+            try:
+                self.ui.close()
+            except Exception:
+                pass
+
+
+class RecomputeCancelled(StackMoldError):
+    """The user stopped a recompute (Esc on the progress bar)."""
 
 
 def compute(inputs, cache=None, progress=None, preview=True):
@@ -476,7 +537,10 @@ def compute(inputs, cache=None, progress=None, preview=True):
                     opts.vent_diameter, opts.spillage)
         if pkey != cache.plan_key or cache.plan is None:
             t = time.perf_counter()
-            cache.plan = pipeline.plan(layered.instance, opts, progress)
+            plan = pipeline.plan(layered.instance, opts, progress)
+            if getattr(progress, "cancelled", False):
+                raise Cancelled()       # the best plan so far: never kept as the plan of these inputs
+            cache.plan = plan
             cache.plan_seconds = time.perf_counter() - t
             cache.plan_key = pkey
         plan = cache.plan
@@ -486,16 +550,19 @@ def compute(inputs, cache=None, progress=None, preview=True):
         mold = pipeline.make_parts(plan, layered, opts, progress, high_fidelity=inputs.high_fidelity)
         notes = list(getattr(mold, "insert_notes", []))
         lap("parts")
+        parts = {}
+        progress.stage("shapes", total=len(mold.parts))
+        for i, p in enumerate(mold.parts):      # the solids are built here, one per part
+            text = mold.brep(p)
+            parts[p.id] = PartEntry(p, text, convert.digest(text))
+            if progress.report(i + 1, p.id) is False:
+                raise Cancelled()
+        lap("brep")
     except Cancelled:
-        raise StackMoldError("planning was cancelled", "recompute the mold to plan again")
+        raise RecomputeCancelled("the recompute was cancelled", "recompute the mold to build it again") from None
     finally:
         if isinstance(progress, FreeCADProgress):
-            progress.close()
-    parts = {}
-    for p in mold.parts:
-        text = mold.brep(p)
-        parts[p.id] = PartEntry(p, text, convert.digest(text))
-    lap("brep")
+            progress.finish()
     placement = convert.mold_placement(layered.rotation, layered.translation)
     res = Result(layered, plan, mold, opts, verified, placement, parts, cache.plan_seconds)
     res.deviation, res.preview = _preview(layered, lkey, inputs.high_fidelity, cache, preview)
@@ -583,10 +650,16 @@ class Planner:
             result = self._results.get(key)      # the same inputs (undo, redo): the same mold
             if result is None:
                 result = compute(inputs, self._cache, preview=bool(getattr(obj, "ShowPreview", True)))
+        except RecomputeCancelled as exc:
+            obj.Status = ("Recompute cancelled: the parts shown are the last good mold, not the current inputs; "
+                          "recompute the mold to build it")
+            obj.Outdated = True
+            FreeCAD.Console.PrintWarning(f"StackMold ({obj.Label}): {exc}\n")
+            raise
         except StackMoldError as exc:
             # Keep the last good children, visibly out of date, and fail the
             # recompute: FreeCAD marks the planner Invalid and shows the error.
-            obj.Status = f"Planning failed: {exc}"
+            obj.Status = f"Planning failed: {exc}" + _property_hint(str(exc))
             obj.Outdated = True
             FreeCAD.Console.PrintError(f"StackMold ({obj.Label}): {exc}\n")
             raise
@@ -606,6 +679,15 @@ class Planner:
         children.sync(obj, result)
         result.timings["children"] = time.perf_counter() - t
         obj.RecomputeTime = time.perf_counter() - t0
+
+
+def _property_hint(text):
+    """' (the mold's SheetThickness property)' when a core message names an
+    option in words ('sheet thickness') but not the property the user edits."""
+    low = text.lower()
+    names = [name for name, _t, _g, fieldname, _d, _tip in OPTION_PROPERTIES
+             if "[" not in fieldname and fieldname.replace("_", " ") in low and name not in text]
+    return f" (the mold's {', '.join(names)} propert{'ies' if len(names) > 1 else 'y'})" if names else ""
 
 
 def _realign_materials(obj):
@@ -794,6 +876,8 @@ class _RecomputeObserver:
                 # Back to a good state after a failed recompute: clear FreeCAD's
                 # failure mark by recomputing it from the kept result (same parts).
                 planner.recompute()
+            from .children import show_state
+            show_state(planner, False)
             planner.purgeTouched()
             for o in doc.Objects:
                 if (is_mold_child(o) and o.Planner == planner) or \
@@ -803,12 +887,15 @@ class _RecomputeObserver:
     def slotRecomputedDocument(self, doc):
         if self.busy:
             return
-        from .children import is_mold_child, is_group
+        from .children import is_mold_child, is_group, show_state, is_failed
         self.busy = True
         try:
             for o in list(doc.Objects):
                 if is_mold_child(o) and getattr(o, "Stale", False):
                     doc.removeObject(o.Name)
+            for o in list(doc.Objects):
+                if is_planner(o):
+                    show_state(o, is_failed(o))    # a failed mold's parts look stale, as FreeCAD marks dependents
             for o in list(doc.Objects):
                 if "Touched" not in o.State:
                     continue

@@ -302,7 +302,7 @@ def _thin(poly, width):
 
 # ---------------------------------------------------------------- sections
 
-def _section_part(m, zmids, options, want_faces):
+def _section_part(m, zmids, options, want_faces, tick=None):
     """Per layer: (MultiPolygon, [faces] or None); plus the mesh sections."""
     if m.kind == "mesh":
         secs = slicer.slice_mesh(m.mesh, zmids)
@@ -321,6 +321,8 @@ def _section_part(m, zmids, options, want_faces):
             continue
         sec = section.section(m.shape, z, options.chordal_tolerance)
         out.append((_clean(sec.multipolygon), sec.faces))
+        if tick is not None:
+            tick(len(out) - 1)
     return out, None
 
 
@@ -466,14 +468,17 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     for m in placed:
         warnings += m.notes
     warnings += brush_notes
-    progress.stage("slicing", total=len(placed))
+    progress.stage("slicing", total=len(placed) * n)
     want_faces = any(m.kind == "brep" for m in placed)
     sections, mesh_secs = [], []
     for i, m in enumerate(placed):
-        s, ms = _section_part(m, zmids, options, want_faces)
+        def tick(k, i=i, m=m):      # a solid is cut layer by layer: say so after each layer
+            if progress.report(i * n + k + 1, m.name) is False:
+                raise Cancelled()
+        s, ms = _section_part(m, zmids, options, want_faces, tick)
         sections.append(s)
         mesh_secs.append(ms)
-        if progress.report(i + 1, m.name) is False:
+        if progress.report((i + 1) * n, m.name) is False:
             raise Cancelled()
 
     used = set()

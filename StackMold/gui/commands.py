@@ -14,6 +14,7 @@ import StackMold
 from ..app import make, children
 from ..app import planner_object as po
 from ..core.errors import StackMoldError
+from .widgets import QT_TRANSLATE_NOOP, translate
 
 DEFAULT_MATERIALS = ("resin_black", "silicone_blue", "silicone_red", "silicone_green",
                      "silicone_yellow", "resin_white", "plaster")
@@ -329,13 +330,18 @@ class _Command:
     tip = ""
 
     def GetResources(self):
-        return {"Pixmap": StackMold.icon(self.icon), "MenuText": self.menu, "ToolTip": self.tip}
+        # FreeCAD looks Python commands' texts up under the command's name:
+        # give it them already in the user's language (context StackMold).
+        return {"Pixmap": StackMold.icon(self.icon), "MenuText": translate("StackMold", self.menu),
+                "ToolTip": translate("StackMold", self.tip)}
 
 
 class NewMold(_Command):
-    name, icon, menu = "StackMold_NewMold", "NewMold", "New mold from selection"
-    tip = ("Make a mold from the selected solids, bodies or meshes (a later part overrides earlier ones "
-           "where they overlap); each gets a material you can change with Assign material")
+    name, icon = "StackMold_NewMold", "NewMold"
+    menu = QT_TRANSLATE_NOOP("StackMold", "New mold from selection")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Make a mold from the selected solids, bodies or meshes (a later part overrides earlier ones "
+                            "where they overlap); each gets a material you can change with Assign material")
 
     def IsActive(self):
         return _doc() is not None and bool(selected_sources())
@@ -349,8 +355,10 @@ class NewMold(_Command):
 
 
 class AssignMaterial(_Command):
-    name, icon, menu = "StackMold_AssignMaterial", "AssignMaterial", "Assign material"
-    tip = "Choose the material of the selected source parts (adds them to the mold if needed)"
+    name, icon = "StackMold_AssignMaterial", "AssignMaterial"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Assign material")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Choose the material of the selected source parts (adds them to the mold if needed)")
 
     def IsActive(self):
         return selected_planner() is not None and bool(selected_sources())
@@ -368,9 +376,11 @@ class AssignMaterial(_Command):
 
 
 class BrushMaterial(_Command):
-    name, icon, menu = "StackMold_BrushMaterial", "BrushMaterial", "Brush material onto faces"
-    tip = ("Paint another material onto the selected faces, a given depth into the part; with no face "
-           "selected, pick them through the mold in the mold's panel")
+    name, icon = "StackMold_BrushMaterial", "BrushMaterial"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Brush material onto faces")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Paint another material onto the selected faces, a given depth into the part; with no face "
+                            "selected, pick them through the mold in the mold's panel")
 
     def IsActive(self):
         return selected_planner() is not None
@@ -417,8 +427,10 @@ def picked_point_and_normal():
 
 
 class AddComponent(_Command):
-    name, icon, menu = "StackMold_AddComponent", "AddComponent", "Add component at picked point"
-    tip = "Embed a component (LED, switch, button, speaker...) where you clicked on the model; its fixture holds it"
+    name, icon = "StackMold_AddComponent", "AddComponent"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Add component at picked point")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Embed a component (LED, switch, button, speaker...) where you clicked on the model; its fixture holds it")
 
     def IsActive(self):
         return selected_planner() is not None and picked_point_and_normal() is not None
@@ -439,9 +451,11 @@ class AddComponent(_Command):
 
 
 class HighFidelity(_Command):
-    name, icon, menu = "StackMold_HighFidelity", "HighFidelity", "Mark high-fidelity faces"
-    tip = ("Reproduce the selected faces with a printed insert instead of the stair-stepped sheets (toggles); "
-           "with no face selected, pick them through the mold in the mold's panel")
+    name, icon = "StackMold_HighFidelity", "HighFidelity"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Mark high-fidelity faces")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Reproduce the selected faces with a printed insert instead of the stair-stepped sheets (toggles); "
+                            "with no face selected, pick them through the mold in the mold's panel")
 
     def IsActive(self):
         return selected_planner() is not None
@@ -456,8 +470,10 @@ class HighFidelity(_Command):
 
 
 class Plan(_Command):
-    name, icon, menu = "StackMold_Plan", "Plan", "Plan the mold"
-    tip = "Slice, search the fewest-cast plan, verify it and rebuild the sheets, props and box"
+    name, icon = "StackMold_Plan", "Plan"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Plan the mold")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Slice, search the fewest-cast plan, verify it and rebuild the sheets, props and box")
 
     def IsActive(self):
         return selected_planner() is not None
@@ -475,9 +491,11 @@ class Plan(_Command):
 
 
 class FindDirection(_Command):
-    name, icon, menu = "StackMold_FindDirection", "FindDirection", "Find cast direction"
-    tip = ("Rank the cast directions and sheet thicknesses of the mold by casts, cures and time; "
-           "pick one to set CastDirection and SheetThickness and recompute")
+    name, icon = "StackMold_FindDirection", "FindDirection"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Find cast direction")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Rank the cast directions and sheet thicknesses of the mold by casts, cures and time; "
+                            "pick one to set CastDirection and SheetThickness and recompute")
 
     def IsActive(self):
         return selected_planner() is not None and not Gui.Control.activeDialog()
@@ -491,8 +509,10 @@ class FindDirection(_Command):
 
 
 class StepPlayer(_Command):
-    name, icon, menu = "StackMold_StepPlayer", "StepPlayer", "Step through the plan"
-    tip = "Show the mold at each step: sheets and props in place, what is cast and what is cast now"
+    name, icon = "StackMold_StepPlayer", "StepPlayer"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Step through the plan")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Show the mold at each step: sheets and props in place, what is cast and what is cast now")
 
     def IsActive(self):
         p = selected_planner()
@@ -507,9 +527,11 @@ class StepPlayer(_Command):
 
 
 class Preview(_Command):
-    name, icon, menu = "StackMold_Preview", "Preview", "Show or hide the cast preview"
-    tip = ("The object as this mold casts it (stair-stepped, in its materials' colours) beside the "
-           "original, with the largest deviation in the status; follows thickness and direction")
+    name, icon = "StackMold_Preview", "Preview"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Show or hide the cast preview")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "The object as this mold casts it (stair-stepped, in its materials' colours) beside the "
+                            "original, with the largest deviation in the status; follows thickness and direction")
 
     def IsActive(self):
         return selected_planner() is not None
@@ -582,8 +604,10 @@ def export_step(planner, path):
 
 
 class ExportLaser(_Command):
-    name, icon, menu = "StackMold_ExportLaser", "ExportLaser", "Export laser files"
-    tip = "Write the SVG/DXF laser files, STL, STEP, the manual and the report into a folder"
+    name, icon = "StackMold_ExportLaser", "ExportLaser"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Export laser files")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Write the SVG/DXF laser files, STL, STEP, the manual and the report into a folder")
 
     def IsActive(self):
         p = selected_planner()
@@ -600,8 +624,9 @@ class ExportLaser(_Command):
 
 
 class ExportSTL(_Command):
-    name, icon, menu = "StackMold_ExportSTL", "ExportSTL", "Export STL"
-    tip = "Write one STL per mold part (for printing or checking) into a folder"
+    name, icon = "StackMold_ExportSTL", "ExportSTL"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Export STL")
+    tip = QT_TRANSLATE_NOOP("StackMold", "Write one STL per mold part (for printing or checking) into a folder")
 
     def IsActive(self):
         p = selected_planner()
@@ -617,8 +642,9 @@ class ExportSTL(_Command):
 
 
 class ExportSTEP(_Command):
-    name, icon, menu = "StackMold_ExportSTEP", "ExportSTEP", "Export STEP"
-    tip = "Write the mold's parts into one STEP assembly"
+    name, icon = "StackMold_ExportSTEP", "ExportSTEP"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Export STEP")
+    tip = QT_TRANSLATE_NOOP("StackMold", "Write the mold's parts into one STEP assembly")
 
     def IsActive(self):
         p = selected_planner()
@@ -635,8 +661,9 @@ class ExportSTEP(_Command):
 
 
 class OpenManual(_Command):
-    name, icon, menu = "StackMold_OpenManual", "Manual", "Open the manual"
-    tip = "Open the step-by-step casting manual of the last export in the web browser"
+    name, icon = "StackMold_OpenManual", "Manual"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Open the manual")
+    tip = QT_TRANSLATE_NOOP("StackMold", "Open the step-by-step casting manual of the last export in the web browser")
 
     def IsActive(self):
         p = selected_planner()
@@ -650,8 +677,9 @@ class OpenManual(_Command):
 
 
 class Preferences(_Command):
-    name, icon, menu = "StackMold_Preferences", "Preferences", "Preferences..."
-    tip = "Default sheet thickness, kerf, laser bed size and colour preset of new molds"
+    name, icon = "StackMold_Preferences", "Preferences"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Preferences...")
+    tip = QT_TRANSLATE_NOOP("StackMold", "Default sheet thickness, kerf, laser bed size and colour preset of new molds")
 
     def IsActive(self):
         return True
@@ -678,6 +706,8 @@ def register():
         Gui.addCommand(c.name, c())
     from . import preferences
     preferences.register()
+    from . import progress_dialog
+    progress_dialog.register()      # recomputes show their progress, with Cancel
     from . import viewproviders
     viewproviders.attach_all()     # molds opened before the workbench loaded
     _registered = True
