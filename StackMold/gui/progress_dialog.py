@@ -13,7 +13,14 @@ import time
 
 from PySide import QtCore, QtGui
 
-from .widgets import tr
+
+def tr(text):
+    # as widgets.tr, without its FreeCAD imports (this module runs under either Qt binding alone)
+    try:
+        from FreeCAD import Qt
+        return Qt.translate("StackMold", text)
+    except (ImportError, AttributeError):
+        return QtCore.QCoreApplication.translate("StackMold", text)
 
 STAGES = {   # the core's stage names, as the dialog says them
     "loading": "Reading the parts", "slicing": "Slicing", "elements": "Forming the elements",

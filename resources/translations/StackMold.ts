@@ -174,6 +174,16 @@
         <translation type="unfinished"></translation>
     </message>
     <message>
+        <location filename="../../StackMold/gui/progress_dialog.py"/>
+        <source>Cancel</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../StackMold/gui/progress_dialog.py"/>
+        <source>StackMold: recomputing the mold</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
         <location filename="../../StackMold/gui/taskpanels.py"/>
         <source>Sheet thickness</source>
         <translation type="unfinished"></translation>

@@ -97,6 +97,54 @@ print("RESULT " + json.dumps(out))
 """
 
 
+# The recompute's progress dialog (StackMold/gui/progress_dialog.py): shown,
+# counting, and Cancel (pressed by a QTimer) makes the next report say stop.
+PROGRESS_CHILD = r"""
+import json, sys, types
+from PySide import QtCore, QtGui
+app = QtGui.QApplication.instance() or QtGui.QApplication([])
+sys.modules["FreeCADGui"] = types.SimpleNamespace(getMainWindow=lambda: None)
+from StackMold.gui import progress_dialog as pd
+d = pd.RecomputeDialog()
+d.delay = d.every = 0
+out = {}
+d.stage("slicing", 4)
+out["first"] = d.report(1, "left half")
+dlg = d.dlg
+out["shown"] = dlg is not None and dlg.isVisible()
+out["label"], out["bar"] = dlg.labelText(), [dlg.value(), dlg.maximum()]
+out["modal"] = dlg.windowModality() == QtCore.Qt.ApplicationModal
+def press():
+    [b for b in dlg.findChildren(QtGui.QPushButton) if b.isVisible()][0].click()
+QtCore.QTimer.singleShot(0, press)
+out["after_cancel"] = d.report(2)
+out["later"] = d.report(3)
+d.stage("planning")
+out["busy"] = dlg.maximum()
+d.close()
+out["closed"] = d.dlg is None
+print("RESULT " + json.dumps(out))
+"""
+
+
+def _check_progress(res):
+    assert res["first"] is True and res["shown"] and res["modal"]
+    assert res["label"].startswith("StackMold: Slicing 1/4") and "left half" in res["label"]
+    assert res["bar"] == [1, 4]
+    assert res["after_cancel"] is False and res["later"] is False
+    assert res["busy"] == 0 and res["closed"]
+
+
+@pytest.mark.slow
+def test_recompute_progress_cancel_under_pyside6(tmp_path):
+    _check_progress(_run(_pyside6_python(), [_pyside6_shim(tmp_path)], PROGRESS_CHILD))
+
+
+def test_recompute_progress_cancel_under_freecads_pyside2():
+    info = freecad_env.probe()
+    _check_progress(_run(info["python"], [info["ext"]], PROGRESS_CHILD))
+
+
 def _fake_pips(folder):
     for name, rc in (("good", 0), ("bad", 3)):
         f = folder / name
