@@ -32,14 +32,24 @@ def test_command_texts_are_marked_for_translation():
     assert not unmarked, unmarked
 
 
-def test_the_template_lists_every_marked_text():
-    root = ET.parse(i18n.TEMPLATE).getroot()
+def _listed(path):
+    root = ET.parse(path).getroot()
     assert root.tag == "TS" and root.find("context/name").text == "StackMold"
-    listed = {m.find("source").text for m in root.iter("message")}
-    marked = {t for _f, _l, t in i18n.marked_texts()}
-    assert {"New mold from selection", "Export laser files"} <= marked
-    missing = sorted(marked - listed)
+    return {m.find("source").text for m in root.iter("message")}
+
+
+def test_the_template_lists_the_command_texts():
+    listed = _listed(i18n.TEMPLATE)
+    commands = {v.args[1].value for v in _command_texts().values() if isinstance(v, ast.Call)}
+    missing = sorted(commands - listed)
     assert not missing, f"run `python -m StackMold.gui.i18n` to refresh {i18n.TEMPLATE}: {missing[:5]}"
+
+
+def test_the_generated_template_lists_every_marked_text(tmp_path):
+    path = i18n.write_template(str(tmp_path / "StackMold.ts"))
+    marked = {t for _f, _l, t in i18n.marked_texts()}
+    assert {"New mold from selection", "Export laser files", "Cancel", "Material"} <= marked
+    assert _listed(path) == marked
 
 
 def test_language_path_is_added_at_start_up():
