@@ -970,6 +970,7 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
     # the search stops early enough for grouping the cures and writing the steps
     deadline = end - _write_reserve(rel, T)
     lb0 = Search(rel, deadline).lower_bound(0)
+    progress.report(0, "relations")     # a stop is seen here too; the search honours it
     note = ""
     fallback = False
     optimal = False

@@ -14,7 +14,7 @@ import StackMold
 from ..app import make, children
 from ..app import planner_object as po
 from ..core.errors import StackMoldError
-from .widgets import QT_TRANSLATE_NOOP, translate
+from .widgets import QT_TRANSLATE_NOOP, translate, tr
 
 DEFAULT_MATERIALS = ("resin_black", "silicone_blue", "silicone_red", "silicone_green",
                      "silicone_yellow", "resin_white", "plaster")
@@ -30,6 +30,7 @@ def _qt():
 def _report(title, exc):
     """Tell the user what went wrong and what to do, without a traceback."""
     msg = str(exc)
+    title = tr(title)
     FreeCAD.Console.PrintError(f"StackMold: {title}: {msg}\n")
     try:
         mw = Gui.getMainWindow()
@@ -169,7 +170,7 @@ def _choose_material(title, current=None):
     from ..core.materials import DEFAULT
     names = DEFAULT.names()
     QtGui = _qt()
-    item, ok = QtGui.QInputDialog.getItem(Gui.getMainWindow(), title, "Material:", names,
+    item, ok = QtGui.QInputDialog.getItem(Gui.getMainWindow(), tr(title), tr("Material:"), names,
                                           names.index(current) if current in names else 0, False)
     return item if ok else None
 
@@ -209,11 +210,12 @@ def confirm_size(planner):
         return True, None       # the recompute refuses it, naming MaxSheets
     QtGui = _qt()
     answer = QtGui.QMessageBox.question(
-        Gui.getMainWindow(), "StackMold: a very large mold",
-        f"With SheetThickness {planner.SheetThickness.Value:g} mm this mold has about {n} sheets, more than "
-        f"its MaxSheets ({planner.MaxSheets}). Every sheet and its props become document objects, and "
-        "planning and building them may take minutes.\n\nBuild it anyway (MaxSheets becomes "
-        f"{n})?", QtGui.QMessageBox.Yes | QtGui.QMessageBox.No, QtGui.QMessageBox.No)
+        Gui.getMainWindow(), tr("StackMold: a very large mold"),
+        tr("With SheetThickness {t} mm this mold has about {n} sheets, more than its MaxSheets ({limit}). "
+           "Every sheet and its props become document objects, and planning and building them may take "
+           "minutes.\n\nBuild it anyway (MaxSheets becomes {n})?").format(
+            t=f"{planner.SheetThickness.Value:g}", n=n, limit=planner.MaxSheets),
+        QtGui.QMessageBox.Yes | QtGui.QMessageBox.No, QtGui.QMessageBox.No)
     return answer == QtGui.QMessageBox.Yes, n
 
 
@@ -393,8 +395,8 @@ class BrushMaterial(_Command):
         mat = _choose_material("Brush material")
         if not mat:
             return
-        depth, ok = _qt().QInputDialog.getDouble(Gui.getMainWindow(), "Brush material",
-                                                 "Depth into the part (mm):", 2.0, 0.1, 100.0, 2)
+        depth, ok = _qt().QInputDialog.getDouble(Gui.getMainWindow(), tr("Brush material"),
+                                                 tr("Depth into the part (mm):"), 2.0, 0.1, 100.0, 2)
         if not ok:
             return
 
@@ -439,7 +441,8 @@ class AddComponent(_Command):
         planner = selected_planner()
         _obj, point, normal = picked_point_and_normal()
         kinds = children.component_kinds()
-        kind, ok = _qt().QInputDialog.getItem(Gui.getMainWindow(), "Add component", "Component:", kinds, 0, False)
+        kind, ok = _qt().QInputDialog.getItem(Gui.getMainWindow(), tr("Add component"), tr("Component:"), kinds, 0,
+                                              False)
         if not ok:
             return
 
@@ -541,7 +544,7 @@ class Preview(_Command):
         on = _do(planner.Document, "Toggle cast preview", f"StackMold.gui.commands.toggle_preview({_ref(planner)})")
         if on and not failed(planner):
             Gui.getMainWindow().statusBar().showMessage(
-                f"StackMold: largest deviation {planner.MaxDeviation.Value:.2f} mm", 10000)
+                "StackMold: " + tr("largest deviation {d} mm").format(d=f"{planner.MaxDeviation.Value:.2f}"), 10000)
 
 
 def _choose_folder(title, planner):
@@ -554,7 +557,7 @@ def _choose_folder(title, planner):
     folder = proposed_export_folder(planner)
     if os.environ.get("STACKMOLD_NO_DIALOGS") != "1":
         folder, _f = QtGui.QFileDialog.getSaveFileName(
-            mw, title + " (a new folder, or an earlier StackMold export)", folder, "Folder (*)", "",
+            mw, tr(title) + " " + tr("(a new folder, or an earlier StackMold export)"), folder, "Folder (*)", "",
             QtGui.QFileDialog.DontConfirmOverwrite)
     while folder:
         try:
@@ -564,14 +567,15 @@ def _choose_folder(title, planner):
             if os.environ.get("STACKMOLD_NO_DIALOGS") == "1" or alt is None:
                 _report(title, exc)
                 return None
-            answer = QtGui.QMessageBox.question(mw, f"StackMold: {title}", f"{exc}\n\nExport into {alt} instead?",
+            answer = QtGui.QMessageBox.question(mw, f"StackMold: {tr(title)}",
+                                                f"{exc}\n\n" + tr("Export into {folder} instead?").format(folder=alt),
                                                 QtGui.QMessageBox.Yes | QtGui.QMessageBox.No, QtGui.QMessageBox.Yes)
             if answer != QtGui.QMessageBox.Yes:
                 return None
             folder = alt
             continue
         if question and os.environ.get("STACKMOLD_NO_DIALOGS") != "1":
-            answer = QtGui.QMessageBox.question(mw, f"StackMold: {title}", question,
+            answer = QtGui.QMessageBox.question(mw, f"StackMold: {tr(title)}", question,
                                                 QtGui.QMessageBox.Yes | QtGui.QMessageBox.No, QtGui.QMessageBox.No)
             if answer != QtGui.QMessageBox.Yes:
                 return None
@@ -581,14 +585,15 @@ def _choose_folder(title, planner):
 
 def _written(title, folder, files):
     """Tell which files an export wrote (report view, status bar, a dialog)."""
-    msg = f"{len(files)} files written to {folder}"
+    msg = tr("{n} files written to {folder}").format(n=len(files), folder=folder)
     FreeCAD.Console.PrintMessage(f"StackMold: {title}: {msg}:\n" + "".join(f"  {f}\n" for f in files))
     try:
         mw = Gui.getMainWindow()
         mw.statusBar().showMessage(f"StackMold: {msg}", 15000)
         if os.environ.get("STACKMOLD_NO_DIALOGS") != "1":
-            shown = "\n".join(files[:15]) + (f"\n... and {len(files) - 15} more" if len(files) > 15 else "")
-            _qt().QMessageBox.information(mw, f"StackMold: {title}", f"{msg}:\n\n{shown}")
+            shown = "\n".join(files[:15]) + ("\n" + tr("... and {n} more").format(n=len(files) - 15)
+                                              if len(files) > 15 else "")
+            _qt().QMessageBox.information(mw, f"StackMold: {tr(title)}", f"{msg}:\n\n{shown}")
     except Exception:
         pass
 
@@ -652,7 +657,7 @@ class ExportSTEP(_Command):
 
     def Activated(self):
         planner = selected_planner()
-        path, _f = _qt().QFileDialog.getSaveFileName(Gui.getMainWindow(), "Export STEP", "mold.step",
+        path, _f = _qt().QFileDialog.getSaveFileName(Gui.getMainWindow(), tr("Export STEP"), "mold.step",
                                                     "STEP (*.step *.stp)")
         if path:
             out = _do(planner.Document, "Export STEP", f"StackMold.gui.commands.export_step({_ref(planner)}, {path!r})")

@@ -21,7 +21,7 @@ CONTEXT = "StackMold"
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 FOLDER = os.path.join(ROOT, "resources", "translations")
 TEMPLATE = os.path.join(FOLDER, "StackMold.ts")
-_MARKERS = ("QT_TRANSLATE_NOOP", "translate", "tr")
+_MARKERS = ("QT_TRANSLATE_NOOP", "translate", "tr", "_report")   # _report(title, ...) translates its title
 
 
 def add_language_path(gui=None):
@@ -61,7 +61,7 @@ def marked_texts(paths=None):
             if name not in _MARKERS:
                 continue
             args = node.args
-            if name == "tr" and len(args) == 1:
+            if (name == "tr" and len(args) == 1) or (name == "_report" and args):
                 text = args[0]
             elif name != "tr" and len(args) >= 2 and isinstance(args[0], ast.Constant) and args[0].value == CONTEXT:
                 text = args[1]

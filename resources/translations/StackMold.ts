@@ -5,6 +5,23 @@
     <name>StackMold</name>
     <message>
         <location filename="../../StackMold/gui/commands.py"/>
+        <source>Material:</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../StackMold/gui/commands.py"/>
+        <source>StackMold: a very large mold</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../StackMold/gui/commands.py"/>
+        <source>With SheetThickness {t} mm this mold has about {n} sheets, more than its MaxSheets ({limit}). Every sheet and its props become document objects, and planning and building them may take minutes.
+
+Build it anyway (MaxSheets becomes {n})?</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../StackMold/gui/commands.py"/>
         <source>New mold from selection</source>
         <translation type="unfinished"></translation>
     </message>
@@ -35,12 +52,37 @@
     </message>
     <message>
         <location filename="../../StackMold/gui/commands.py"/>
+        <source>Brush material</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../StackMold/gui/commands.py"/>
+        <source>Depth into the part (mm):</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../StackMold/gui/commands.py"/>
+        <source>Pick faces</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../StackMold/gui/commands.py"/>
         <source>Add component at picked point</source>
         <translation type="unfinished"></translation>
     </message>
     <message>
         <location filename="../../StackMold/gui/commands.py"/>
         <source>Embed a component (LED, switch, button, speaker...) where you clicked on the model; its fixture holds it</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../StackMold/gui/commands.py"/>
+        <source>Add component</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../StackMold/gui/commands.py"/>
+        <source>Component:</source>
         <translation type="unfinished"></translation>
     </message>
     <message>
@@ -91,6 +133,31 @@
     <message>
         <location filename="../../StackMold/gui/commands.py"/>
         <source>The object as this mold casts it (stair-stepped, in its materials' colours) beside the original, with the largest deviation in the status; follows thickness and direction</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../StackMold/gui/commands.py"/>
+        <source>largest deviation {d} mm</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../StackMold/gui/commands.py"/>
+        <source>(a new folder, or an earlier StackMold export)</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../StackMold/gui/commands.py"/>
+        <source>Export into {folder} instead?</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../StackMold/gui/commands.py"/>
+        <source>{n} files written to {folder}</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../StackMold/gui/commands.py"/>
+        <source>... and {n} more</source>
         <translation type="unfinished"></translation>
     </message>
     <message>

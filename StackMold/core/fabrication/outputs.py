@@ -199,6 +199,7 @@ def _write_rest(mold, plan, options, root, progress, all_stl, step, wait):
         if p.kind in ("fixture", "insert") or (all_stl and p.kind != "dissolvable"):
             X.write_stl(p.shape, os.path.join(root, "print", p.id + ".stl"))
             files.append(f"print/{p.id}.stl")
+            _step(progress, len(stocks) + 1, p.id)
     if step:
         files.append("mold.step")     # under way since the start (see _start_step)
     _step(progress, len(stocks) + 2, "mold.step")
