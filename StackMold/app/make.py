@@ -222,8 +222,11 @@ def export(planner, folder, progress=None):
     from ..core.fabrication import outputs
     own = progress is None
     progress = progress or po.FreeCADProgress()
+    from ..core.progress import Cancelled
     try:
         out = outputs.write_outputs(res.mold, res.plan, res.options.checked(), folder, progress, inputs=inputs)
+    except Cancelled:
+        raise StackMoldError("the export was cancelled: no file was written or replaced", "export again") from None
     finally:
         if own:
             progress.finish()      # the progress display with Cancel closes with the export

@@ -83,8 +83,8 @@ class TerminalProgress(Progress):
             return
         self._last = now
         if self.tty:
+            self._open = True      # first: a signal may land as soon as the text is out
             self.stream.write("\r\033[K" + self._text()[:150])
-            self._open = True
         elif self.done:
             self.stream.write(f"  {self._text()}\n")
         self.stream.flush()
@@ -116,9 +116,9 @@ class TerminalProgress(Progress):
     def end_line(self):
         """Leave the line in place (ends it) so that what follows starts afresh."""
         if self._open:
-            self.stream.write("\n")
-            self.stream.flush()
             self._open = False
+            self.stream.write("\r\033[K" + self._text()[:150] + "\n")    # the stage's last count stays
+            self.stream.flush()
 
     close = end_line
 

@@ -1,4 +1,4 @@
-"""The progress of a mold recompute, with Cancel.
+"""The progress of a mold recompute (or an export), with Cancel.
 
 FreeCAD 0.20 runs a recompute inside its own progress sequence
 ("Recompute..."): a Base.ProgressIndicator started by an object's execute
@@ -59,7 +59,7 @@ class RecomputeDialog:
     def _show(self):
         import FreeCADGui as Gui
         dlg = QtGui.QProgressDialog(self._label(0, ""), tr("Cancel"), 0, self.total, Gui.getMainWindow())
-        dlg.setWindowTitle(tr("StackMold: recomputing the mold"))
+        dlg.setWindowTitle("StackMold")
         dlg.setWindowModality(QtCore.Qt.ApplicationModal)
         dlg.setMinimumDuration(0)
         dlg.setAutoClose(False)

@@ -115,3 +115,18 @@ def test_a_cancelled_plan_search_is_not_kept(mold):
     with pytest.raises(po.RecomputeCancelled):
         po.compute(inputs, cache, progress)
     assert cache.layered is not None and cache.plan is None and cache.plan_key is None
+
+
+def test_a_cancelled_export_writes_nothing(mold, tmp_path):
+    from StackMold.app import make, planner_object as po
+    from StackMold.core.errors import StackMoldError
+    doc, planner = mold
+    progress = po.FreeCADProgress()
+    progress.ui = _display("export")
+    out = tmp_path / "mold-export"
+    with pytest.raises(StackMoldError, match="export was cancelled"):
+        make.export(planner, str(out), progress)
+    assert "export" in progress.ui.seen
+    assert not out.exists()
+    make.export(planner, str(out))                       # not cancelled: written
+    assert (out / "plan.json").exists()

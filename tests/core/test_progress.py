@@ -46,6 +46,7 @@ def test_terminal_rewrites_one_line_in_place():
     p.report(2048)
     assert out.getvalue().split("\n")[-1].endswith("planning 2048")
     assert out.getvalue().count("\n") == 1      # the slicing line was ended, the planning one is open
+    assert "slicing 5/10 (50%)\n" in out.getvalue()   # ended with its last count, though not redrawn at once
     p.end_line()
     assert out.getvalue().endswith("\n")
 
