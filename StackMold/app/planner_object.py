@@ -504,7 +504,7 @@ class FreeCADProgress(Progress):
 
 
 class RecomputeCancelled(StackMoldError):
-    """The user stopped a recompute (Esc on the progress bar)."""
+    """The user stopped a recompute (Cancel in the GUI's progress dialog)."""
 
 
 def compute(inputs, cache=None, progress=None, preview=True):
@@ -659,7 +659,8 @@ class Planner:
         except StackMoldError as exc:
             # Keep the last good children, visibly out of date, and fail the
             # recompute: FreeCAD marks the planner Invalid and shows the error.
-            obj.Status = f"Planning failed: {exc}" + _property_hint(str(exc))
+            hint = _property_hint(str(exc)) if isinstance(exc, ParameterError) else ""
+            obj.Status = f"Planning failed: {exc}{hint}"
             obj.Outdated = True
             FreeCAD.Console.PrintError(f"StackMold ({obj.Label}): {exc}\n")
             raise
