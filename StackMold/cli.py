@@ -590,7 +590,8 @@ def parser():
                          "refused unless --overwrite")
     sp.add_argument("--overwrite", action="store_true",
                     help="let --json replace an existing file that is not a StackMold plan")
-    sp.add_argument("-v", "--verbose", action="store_true", help="print progress of each stage even when stderr is not a terminal (on a terminal it is always shown)")
+    sp.add_argument("-v", "--verbose", action="store_true",
+                    help="print progress of each stage even when stderr is not a terminal (a terminal always shows it)")
     sp.set_defaults(func=cmd_plan)
 
     so = sub.add_parser("orient", help="find the cast direction and sheet thickness with the fewest casts",
