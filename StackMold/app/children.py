@@ -173,7 +173,8 @@ class _ChildProxy(_ProxyState):
 
     def onDocumentRestored(self, obj):
         self._ensure_properties(obj)
-        _restore_view(obj)
+        if _restore_view(obj) and obj.Outdated:
+            _look(obj)      # a view provider given now draws it fresh: a stale part stays greyed
 
     def execute(self, obj):
         planner = obj.Planner
@@ -363,14 +364,15 @@ def parts_of(planner):
 
 def _restore_view(obj, fixture=False):
     """A file saved without the GUI has no view provider proxies: give them
-    when it is opened in the GUI, so parts get their icons and colours."""
-    _attach_view(obj, fixture)
+    when it is opened in the GUI, so parts get their icons and colours.
+    -> True when it gave one."""
+    return _attach_view(obj, fixture)
 
 
 def _attach_view(obj, fixture=False):
     # The GUI attaches its view providers (app/views.py); never imported here.
     from . import views
-    views.attach(obj, "fixture" if fixture else "part")
+    return views.attach(obj, "fixture" if fixture else "part")
 
 
 def sync(planner, result):

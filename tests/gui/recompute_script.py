@@ -212,6 +212,18 @@ def main():
     failed_thickness(doc, planner)
     cancelled(doc, planner, "slicing", 2.0)
     cancelled(doc, planner, "shapes", 1.5)
+    # a failed mold saved without the GUI: its parts are drawn stale when opened here
+    other = os.environ.get("STACKMOLD_GUI_OPEN")
+    if other:
+        from StackMold.app import children, planner_object as po
+        doc = FreeCAD.openDocument(other)
+        p = next(o for o in doc.Objects if po.is_planner(o))
+        kids = [o for o in p.InList if children.is_mold_part(o)]
+        bad = [(o.Label, o.Outdated, o.ViewObject.Transparency) for o in kids
+               if not (o.Outdated and o.ViewObject.Proxy is not None
+                       and o.ViewObject.Transparency == children.STALE_TRANSPARENCY)]
+        check("headless failed file: parts drawn stale", kids and not bad, bad[:5])
+        FreeCAD.closeDocument(doc.Name)
 
 
 start(main, TIMEOUT)

@@ -13,8 +13,27 @@ pytestmark = [pytest.mark.gui, pytest.mark.slow]
 SCRIPT = os.path.join(ROOT, "tests", "gui", "recompute_script.py")
 
 
+def _failed_mold_file(path):
+    """A mold whose last recompute failed, saved by headless FreeCAD (no view providers in it)."""
+    from test_gui import _headless_mold_file
+    _headless_mold_file(path)
+    import FreeCAD
+    from StackMold.app import make, planner_object as po
+    doc = FreeCAD.openDocument(str(path))
+    try:
+        planner = next(o for o in doc.Objects if po.is_planner(o))
+        make.edit(planner, SheetThickness=1000)
+        assert "Invalid" in planner.State and planner.Outdated
+        doc.save()
+    finally:
+        FreeCAD.closeDocument(doc.Name)
+
+
 def test_failed_and_cancelled_recompute(gui_tools, tmp_path):
-    report, log, out = run_in_freecad(SCRIPT, tmp_path, 180, env_extra={"STACKMOLD_GUI_TIMEOUT": "120"})
+    failed = tmp_path / "failed.FCStd"
+    _failed_mold_file(failed)
+    report, log, out = run_in_freecad(SCRIPT, tmp_path, 180, env_extra={"STACKMOLD_GUI_TIMEOUT": "120",
+                                                                          "STACKMOLD_GUI_OPEN": str(failed)})
     keep_screenshots(out)
     assert_passed(report, log)
     for name in ("failed-thickness", "cancelled-slicing", "cancelled-shapes"):
