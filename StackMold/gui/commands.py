@@ -14,6 +14,7 @@ import StackMold
 from ..app import make, children
 from ..app import planner_object as po
 from ..core.errors import StackMoldError
+from .widgets import QT_TRANSLATE_NOOP, translate, tr
 
 DEFAULT_MATERIALS = ("resin_black", "silicone_blue", "silicone_red", "silicone_green",
                      "silicone_yellow", "resin_white", "plaster")
@@ -29,6 +30,7 @@ def _qt():
 def _report(title, exc):
     """Tell the user what went wrong and what to do, without a traceback."""
     msg = str(exc)
+    title = tr(title)
     FreeCAD.Console.PrintError(f"StackMold: {title}: {msg}\n")
     try:
         mw = Gui.getMainWindow()
@@ -168,7 +170,7 @@ def _choose_material(title, current=None):
     from ..core.materials import DEFAULT
     names = DEFAULT.names()
     QtGui = _qt()
-    item, ok = QtGui.QInputDialog.getItem(Gui.getMainWindow(), title, "Material:", names,
+    item, ok = QtGui.QInputDialog.getItem(Gui.getMainWindow(), tr(title), tr("Material:"), names,
                                           names.index(current) if current in names else 0, False)
     return item if ok else None
 
@@ -208,11 +210,12 @@ def confirm_size(planner):
         return True, None       # the recompute refuses it, naming MaxSheets
     QtGui = _qt()
     answer = QtGui.QMessageBox.question(
-        Gui.getMainWindow(), "StackMold: a very large mold",
-        f"With SheetThickness {planner.SheetThickness.Value:g} mm this mold has about {n} sheets, more than "
-        f"its MaxSheets ({planner.MaxSheets}). Every sheet and its props become document objects, and "
-        "planning and building them may take minutes.\n\nBuild it anyway (MaxSheets becomes "
-        f"{n})?", QtGui.QMessageBox.Yes | QtGui.QMessageBox.No, QtGui.QMessageBox.No)
+        Gui.getMainWindow(), tr("StackMold: a very large mold"),
+        tr("With SheetThickness {t} mm this mold has about {n} sheets, more than its MaxSheets ({limit}). "
+           "Every sheet and its props become document objects, and planning and building them may take "
+           "minutes.\n\nBuild it anyway (MaxSheets becomes {n})?").format(
+            t=f"{planner.SheetThickness.Value:g}", n=n, limit=planner.MaxSheets),
+        QtGui.QMessageBox.Yes | QtGui.QMessageBox.No, QtGui.QMessageBox.No)
     return answer == QtGui.QMessageBox.Yes, n
 
 
@@ -329,13 +332,18 @@ class _Command:
     tip = ""
 
     def GetResources(self):
-        return {"Pixmap": StackMold.icon(self.icon), "MenuText": self.menu, "ToolTip": self.tip}
+        # FreeCAD looks Python commands' texts up under the command's name:
+        # give it them already in the user's language (context StackMold).
+        return {"Pixmap": StackMold.icon(self.icon), "MenuText": translate("StackMold", self.menu),
+                "ToolTip": translate("StackMold", self.tip)}
 
 
 class NewMold(_Command):
-    name, icon, menu = "StackMold_NewMold", "NewMold", "New mold from selection"
-    tip = ("Make a mold from the selected solids, bodies or meshes (a later part overrides earlier ones "
-           "where they overlap); each gets a material you can change with Assign material")
+    name, icon = "StackMold_NewMold", "NewMold"
+    menu = QT_TRANSLATE_NOOP("StackMold", "New mold from selection")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Make a mold from the selected solids, bodies or meshes (a later part overrides earlier ones "
+                            "where they overlap); each gets a material you can change with Assign material")
 
     def IsActive(self):
         return _doc() is not None and bool(selected_sources())
@@ -349,8 +357,10 @@ class NewMold(_Command):
 
 
 class AssignMaterial(_Command):
-    name, icon, menu = "StackMold_AssignMaterial", "AssignMaterial", "Assign material"
-    tip = "Choose the material of the selected source parts (adds them to the mold if needed)"
+    name, icon = "StackMold_AssignMaterial", "AssignMaterial"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Assign material")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Choose the material of the selected source parts (adds them to the mold if needed)")
 
     def IsActive(self):
         return selected_planner() is not None and bool(selected_sources())
@@ -368,9 +378,11 @@ class AssignMaterial(_Command):
 
 
 class BrushMaterial(_Command):
-    name, icon, menu = "StackMold_BrushMaterial", "BrushMaterial", "Brush material onto faces"
-    tip = ("Paint another material onto the selected faces, a given depth into the part; with no face "
-           "selected, pick them through the mold in the mold's panel")
+    name, icon = "StackMold_BrushMaterial", "BrushMaterial"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Brush material onto faces")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Paint another material onto the selected faces, a given depth into the part; with no face "
+                            "selected, pick them through the mold in the mold's panel")
 
     def IsActive(self):
         return selected_planner() is not None
@@ -383,8 +395,8 @@ class BrushMaterial(_Command):
         mat = _choose_material("Brush material")
         if not mat:
             return
-        depth, ok = _qt().QInputDialog.getDouble(Gui.getMainWindow(), "Brush material",
-                                                 "Depth into the part (mm):", 2.0, 0.1, 100.0, 2)
+        depth, ok = _qt().QInputDialog.getDouble(Gui.getMainWindow(), tr("Brush material"),
+                                                 tr("Depth into the part (mm):"), 2.0, 0.1, 100.0, 2)
         if not ok:
             return
 
@@ -417,8 +429,10 @@ def picked_point_and_normal():
 
 
 class AddComponent(_Command):
-    name, icon, menu = "StackMold_AddComponent", "AddComponent", "Add component at picked point"
-    tip = "Embed a component (LED, switch, button, speaker...) where you clicked on the model; its fixture holds it"
+    name, icon = "StackMold_AddComponent", "AddComponent"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Add component at picked point")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Embed a component (LED, switch, button, speaker...) where you clicked on the model; its fixture holds it")
 
     def IsActive(self):
         return selected_planner() is not None and picked_point_and_normal() is not None
@@ -427,7 +441,8 @@ class AddComponent(_Command):
         planner = selected_planner()
         _obj, point, normal = picked_point_and_normal()
         kinds = children.component_kinds()
-        kind, ok = _qt().QInputDialog.getItem(Gui.getMainWindow(), "Add component", "Component:", kinds, 0, False)
+        kind, ok = _qt().QInputDialog.getItem(Gui.getMainWindow(), tr("Add component"), tr("Component:"), kinds, 0,
+                                              False)
         if not ok:
             return
 
@@ -439,9 +454,11 @@ class AddComponent(_Command):
 
 
 class HighFidelity(_Command):
-    name, icon, menu = "StackMold_HighFidelity", "HighFidelity", "Mark high-fidelity faces"
-    tip = ("Reproduce the selected faces with a printed insert instead of the stair-stepped sheets (toggles); "
-           "with no face selected, pick them through the mold in the mold's panel")
+    name, icon = "StackMold_HighFidelity", "HighFidelity"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Mark high-fidelity faces")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Reproduce the selected faces with a printed insert instead of the stair-stepped sheets (toggles); "
+                            "with no face selected, pick them through the mold in the mold's panel")
 
     def IsActive(self):
         return selected_planner() is not None
@@ -456,8 +473,10 @@ class HighFidelity(_Command):
 
 
 class Plan(_Command):
-    name, icon, menu = "StackMold_Plan", "Plan", "Plan the mold"
-    tip = "Slice, search the fewest-cast plan, verify it and rebuild the sheets, props and box"
+    name, icon = "StackMold_Plan", "Plan"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Plan the mold")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Slice, search the fewest-cast plan, verify it and rebuild the sheets, props and box")
 
     def IsActive(self):
         return selected_planner() is not None
@@ -475,9 +494,11 @@ class Plan(_Command):
 
 
 class FindDirection(_Command):
-    name, icon, menu = "StackMold_FindDirection", "FindDirection", "Find cast direction"
-    tip = ("Rank the cast directions and sheet thicknesses of the mold by casts, cures and time; "
-           "pick one to set CastDirection and SheetThickness and recompute")
+    name, icon = "StackMold_FindDirection", "FindDirection"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Find cast direction")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Rank the cast directions and sheet thicknesses of the mold by casts, cures and time; "
+                            "pick one to set CastDirection and SheetThickness and recompute")
 
     def IsActive(self):
         return selected_planner() is not None and not Gui.Control.activeDialog()
@@ -491,8 +512,10 @@ class FindDirection(_Command):
 
 
 class StepPlayer(_Command):
-    name, icon, menu = "StackMold_StepPlayer", "StepPlayer", "Step through the plan"
-    tip = "Show the mold at each step: sheets and props in place, what is cast and what is cast now"
+    name, icon = "StackMold_StepPlayer", "StepPlayer"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Step through the plan")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Show the mold at each step: sheets and props in place, what is cast and what is cast now")
 
     def IsActive(self):
         p = selected_planner()
@@ -507,9 +530,11 @@ class StepPlayer(_Command):
 
 
 class Preview(_Command):
-    name, icon, menu = "StackMold_Preview", "Preview", "Show or hide the cast preview"
-    tip = ("The object as this mold casts it (stair-stepped, in its materials' colours) beside the "
-           "original, with the largest deviation in the status; follows thickness and direction")
+    name, icon = "StackMold_Preview", "Preview"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Show or hide the cast preview")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "The object as this mold casts it (stair-stepped, in its materials' colours) beside the "
+                            "original, with the largest deviation in the status; follows thickness and direction")
 
     def IsActive(self):
         return selected_planner() is not None
@@ -519,7 +544,7 @@ class Preview(_Command):
         on = _do(planner.Document, "Toggle cast preview", f"StackMold.gui.commands.toggle_preview({_ref(planner)})")
         if on and not failed(planner):
             Gui.getMainWindow().statusBar().showMessage(
-                f"StackMold: largest deviation {planner.MaxDeviation.Value:.2f} mm", 10000)
+                "StackMold: " + tr("largest deviation {d} mm").format(d=f"{planner.MaxDeviation.Value:.2f}"), 10000)
 
 
 def _choose_folder(title, planner):
@@ -532,7 +557,7 @@ def _choose_folder(title, planner):
     folder = proposed_export_folder(planner)
     if os.environ.get("STACKMOLD_NO_DIALOGS") != "1":
         folder, _f = QtGui.QFileDialog.getSaveFileName(
-            mw, title + " (a new folder, or an earlier StackMold export)", folder, "Folder (*)", "",
+            mw, tr(title) + " " + tr("(a new folder, or an earlier StackMold export)"), folder, "Folder (*)", "",
             QtGui.QFileDialog.DontConfirmOverwrite)
     while folder:
         try:
@@ -542,14 +567,15 @@ def _choose_folder(title, planner):
             if os.environ.get("STACKMOLD_NO_DIALOGS") == "1" or alt is None:
                 _report(title, exc)
                 return None
-            answer = QtGui.QMessageBox.question(mw, f"StackMold: {title}", f"{exc}\n\nExport into {alt} instead?",
+            answer = QtGui.QMessageBox.question(mw, f"StackMold: {tr(title)}",
+                                                f"{exc}\n\n" + tr("Export into {folder} instead?").format(folder=alt),
                                                 QtGui.QMessageBox.Yes | QtGui.QMessageBox.No, QtGui.QMessageBox.Yes)
             if answer != QtGui.QMessageBox.Yes:
                 return None
             folder = alt
             continue
         if question and os.environ.get("STACKMOLD_NO_DIALOGS") != "1":
-            answer = QtGui.QMessageBox.question(mw, f"StackMold: {title}", question,
+            answer = QtGui.QMessageBox.question(mw, f"StackMold: {tr(title)}", question,
                                                 QtGui.QMessageBox.Yes | QtGui.QMessageBox.No, QtGui.QMessageBox.No)
             if answer != QtGui.QMessageBox.Yes:
                 return None
@@ -559,14 +585,15 @@ def _choose_folder(title, planner):
 
 def _written(title, folder, files):
     """Tell which files an export wrote (report view, status bar, a dialog)."""
-    msg = f"{len(files)} files written to {folder}"
+    msg = tr("{n} files written to {folder}").format(n=len(files), folder=folder)
     FreeCAD.Console.PrintMessage(f"StackMold: {title}: {msg}:\n" + "".join(f"  {f}\n" for f in files))
     try:
         mw = Gui.getMainWindow()
         mw.statusBar().showMessage(f"StackMold: {msg}", 15000)
         if os.environ.get("STACKMOLD_NO_DIALOGS") != "1":
-            shown = "\n".join(files[:15]) + (f"\n... and {len(files) - 15} more" if len(files) > 15 else "")
-            _qt().QMessageBox.information(mw, f"StackMold: {title}", f"{msg}:\n\n{shown}")
+            shown = "\n".join(files[:15]) + ("\n" + tr("... and {n} more").format(n=len(files) - 15)
+                                              if len(files) > 15 else "")
+            _qt().QMessageBox.information(mw, f"StackMold: {tr(title)}", f"{msg}:\n\n{shown}")
     except Exception:
         pass
 
@@ -582,8 +609,10 @@ def export_step(planner, path):
 
 
 class ExportLaser(_Command):
-    name, icon, menu = "StackMold_ExportLaser", "ExportLaser", "Export laser files"
-    tip = "Write the SVG/DXF laser files, STL, STEP, the manual and the report into a folder"
+    name, icon = "StackMold_ExportLaser", "ExportLaser"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Export laser files")
+    tip = QT_TRANSLATE_NOOP("StackMold",
+                            "Write the SVG/DXF laser files, STL, STEP, the manual and the report into a folder")
 
     def IsActive(self):
         p = selected_planner()
@@ -600,8 +629,9 @@ class ExportLaser(_Command):
 
 
 class ExportSTL(_Command):
-    name, icon, menu = "StackMold_ExportSTL", "ExportSTL", "Export STL"
-    tip = "Write one STL per mold part (for printing or checking) into a folder"
+    name, icon = "StackMold_ExportSTL", "ExportSTL"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Export STL")
+    tip = QT_TRANSLATE_NOOP("StackMold", "Write one STL per mold part (for printing or checking) into a folder")
 
     def IsActive(self):
         p = selected_planner()
@@ -617,8 +647,9 @@ class ExportSTL(_Command):
 
 
 class ExportSTEP(_Command):
-    name, icon, menu = "StackMold_ExportSTEP", "ExportSTEP", "Export STEP"
-    tip = "Write the mold's parts into one STEP assembly"
+    name, icon = "StackMold_ExportSTEP", "ExportSTEP"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Export STEP")
+    tip = QT_TRANSLATE_NOOP("StackMold", "Write the mold's parts into one STEP assembly")
 
     def IsActive(self):
         p = selected_planner()
@@ -626,7 +657,7 @@ class ExportSTEP(_Command):
 
     def Activated(self):
         planner = selected_planner()
-        path, _f = _qt().QFileDialog.getSaveFileName(Gui.getMainWindow(), "Export STEP", "mold.step",
+        path, _f = _qt().QFileDialog.getSaveFileName(Gui.getMainWindow(), tr("Export STEP"), "mold.step",
                                                     "STEP (*.step *.stp)")
         if path:
             out = _do(planner.Document, "Export STEP", f"StackMold.gui.commands.export_step({_ref(planner)}, {path!r})")
@@ -635,8 +666,9 @@ class ExportSTEP(_Command):
 
 
 class OpenManual(_Command):
-    name, icon, menu = "StackMold_OpenManual", "Manual", "Open the manual"
-    tip = "Open the step-by-step casting manual of the last export in the web browser"
+    name, icon = "StackMold_OpenManual", "Manual"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Open the manual")
+    tip = QT_TRANSLATE_NOOP("StackMold", "Open the step-by-step casting manual of the last export in the web browser")
 
     def IsActive(self):
         p = selected_planner()
@@ -650,8 +682,9 @@ class OpenManual(_Command):
 
 
 class Preferences(_Command):
-    name, icon, menu = "StackMold_Preferences", "Preferences", "Preferences..."
-    tip = "Default sheet thickness, kerf, laser bed size and colour preset of new molds"
+    name, icon = "StackMold_Preferences", "Preferences"
+    menu = QT_TRANSLATE_NOOP("StackMold", "Preferences...")
+    tip = QT_TRANSLATE_NOOP("StackMold", "Default sheet thickness, kerf, laser bed size and colour preset of new molds")
 
     def IsActive(self):
         return True
@@ -678,6 +711,8 @@ def register():
         Gui.addCommand(c.name, c())
     from . import preferences
     preferences.register()
+    from . import progress_dialog
+    progress_dialog.register()      # recomputes show their progress, with Cancel
     from . import viewproviders
     viewproviders.attach_all()     # molds opened before the workbench loaded
     _registered = True
