@@ -23,6 +23,7 @@ and the LP/MIP relaxation of a cast-slot model solved with HiGHS
 (`mip_bound`). `root_bound` combines them within a time limit.
 """
 
+import sys
 import time
 
 from .relations import bits
@@ -311,10 +312,18 @@ def slot_windows(rel, st, K):
     return est, lst, max(est.values(), default=0)
 
 
-def slot_model(rel, st, K):
-    """The cast-slot relaxation with K slots, as (c, constraints, integrality,
-    bounds, nvars) for scipy.optimize.milp, or None when no assignment can
-    exist (some element has no slot)."""
+class _TooSlow(Exception):
+    pass
+
+
+def slot_model(rel, st, K, deadline=None):
+    """The cast-slot relaxation with K slots, as (c, constraints,
+    integrality, bounds) for scipy.optimize.milp, or None when no
+    assignment can exist (some element has no slot). Variables: x[e,k]
+    (e in slot k, binary), y[m,k] (slot k casts m), z[t,k] (slot k's top
+    is layer t), u[k] (slot k used); continuous running sums
+    F[e,k] = sum x[e,1..k] and G[t,k] = sum z[0..t-1,k] keep every
+    precedence row at a few entries. Raises _TooSlow past `deadline`."""
     import numpy as np
     from scipy.sparse import coo_matrix
     from scipy.optimize import LinearConstraint, Bounds
@@ -325,77 +334,105 @@ def slot_model(rel, st, K):
     L = rel.n_layers
     mats = [m for m in rel.materials if rel.mat_mask[m] & st.rem]
     nv = 0
-    X = {}
+    integ = []
+
+    def var(binary):
+        nonlocal nv
+        nv += 1
+        integ.append(1 if binary else 0)
+        return nv - 1
+
+    X, F = {}, {}
     for e in st.elems:
         for k in range(est[e], lst[e] + 1):
-            X[e, k] = nv
-            nv += 1
-    Y = {}
-    for m in mats:
-        for k in range(1, K + 1):
-            Y[m, k] = nv
-            nv += 1
-    Z = {}
-    for t in range(L):
-        for k in range(1, K + 1):
-            Z[t, k] = nv
-            nv += 1
-    U = {}
-    for k in range(1, K + 1):
-        U[k] = nv
-        nv += 1
+            X[e, k] = var(True)
+        for k in range(est[e], lst[e]):
+            F[e, k] = var(False)        # F[e, k] for k >= lst[e] is 1, below est[e] 0
+    Y = {(m, k): var(True) for m in mats for k in range(1, K + 1)}
+    Z = {(t, k): var(True) for t in range(L) for k in range(1, K + 1)}
+    G = {(t, k): var(False) for t in range(1, L) for k in range(1, K + 1)}   # G[0,k] = 0, G[L,k] = used
+    U = {k: var(True) for k in range(1, K + 1)}
     rows, cols, vals, lo, hi = [], [], [], [], []
     r = 0
+    inf = np.inf
 
     def add(entries, a, b):
         nonlocal r
+        const = 0.0
         for j, v in entries:
+            if j is None:
+                continue
+            if isinstance(j, tuple):        # a constant term
+                const += v
+                continue
             rows.append(r)
             cols.append(j)
             vals.append(v)
-        lo.append(a)
-        hi.append(b)
+        lo.append(a - const)
+        hi.append(b - const)
         r += 1
 
-    inf = np.inf
-    # every element in exactly one cast
-    for e in st.elems:
-        add([(X[e, k], 1.0) for k in range(est[e], lst[e] + 1)], 1.0, 1.0)
+    ONE = ("1",)
+
+    def Fterm(e, k, coef):
+        """coef * F[e, k] as an entry (variable or constant)."""
+        if k < est[e]:
+            return (None, 0.0)
+        if k >= lst[e]:
+            return (ONE, coef)
+        return (F[e, k], coef)
+
+    def Gterm(t, k, coef):
+        if t <= 0:
+            return (None, 0.0)
+        if t >= L:
+            return (U[k], coef)
+        return (G[t, k], coef)
+
+    def check():
+        if deadline is not None and time.perf_counter() > deadline:
+            raise _TooSlow()
+
     for e in st.elems:
         m = rel.material[e]
-        win = range(st.lo[e], st.reach[e] + 1)
+        add([(X[e, k], 1.0) for k in range(est[e], lst[e] + 1)], 1.0, 1.0)
+        for k in range(est[e], lst[e]):
+            # F[e,k] = F[e,k-1] + x[e,k]
+            add([(F[e, k], 1.0), (X[e, k], -1.0), Fterm(e, k - 1, -1.0)], 0.0, 0.0)
         for k in range(est[e], lst[e] + 1):
             # a cast has e's material and a top inside e's window
             add([(X[e, k], 1.0), (Y[m, k], -1.0)], -inf, 0.0)
-            add([(X[e, k], 1.0)] + [(Z[t, k], -1.0) for t in win], -inf, 0.0)
+            add([(X[e, k], 1.0), Gterm(st.reach[e] + 1, k, -1.0), Gterm(st.lo[e], k, 1.0)], -inf, 0.0)
+        check()
     for k in range(1, K + 1):
         add([(Y[m, k], 1.0) for m in mats] + [(U[k], -1.0)], -inf, 0.0)
-        add([(Z[t, k], 1.0) for t in range(L)] + [(U[k], -1.0)], -inf, 0.0)
+        # G[t,k] = z[0..t-1,k]: G[t+1] = G[t] + z[t]
+        for t in range(L):
+            add([Gterm(t + 1, k, 1.0), Gterm(t, k, -1.0), (Z[t, k], -1.0)], 0.0, 0.0)
         if k < K:
             add([(U[k + 1], 1.0), (U[k], -1.0)], -inf, 0.0)
-
-    def cum(e, k):
-        return [(X[e, j], 1.0) for j in range(est[e], min(k, lst[e]) + 1)]
-
-    # stacking: e cured by slot k only if d is by k (k - 1 when strict)
-    for d, e, s in _edges(rel, st):
+    check()
+    # stacking: e cured by slot k only if d is by k (by k - 1 when strict)
+    for d, e, sflag in _edges(rel, st):
+        sh = 1 if sflag else 0
         for k in range(est[e], lst[e]):
-            add(cum(e, k) + [(j, -v) for j, v in cum(d, k - (1 if s else 0))], -inf, 0.0)
+            add([Fterm(e, k, 1.0), Fterm(d, k - sh, -1.0)], -inf, 0.0)
+        check()
     # hmin: once e is cured, no later cast has its top below hb(e) - 1
     for e in st.elems:
         h = rel.hb[e] - 1
         if h <= 0:
             continue
         for k in range(est[e] + 1, K + 1):
-            add([(Z[t, k], 1.0) for t in range(h)] + cum(e, k - 1), -inf, 1.0)
+            add([Gterm(h, k, 1.0), Fterm(e, k - 1, 1.0)], -inf, 1.0)
     A = coo_matrix((vals, (rows, cols)), shape=(r, nv)).tocsr()
     c = np.zeros(nv)
     for k in range(1, K + 1):
         c[U[k]] = 1.0
-    return c, LinearConstraint(A, lo, hi), np.ones(nv), Bounds(0, 1), nv
+    return c, LinearConstraint(A, lo, hi), np.asarray(integ), Bounds(0, 1)
 
 
-def mip_bound(rel, K, time_limit=1.0, st=None, lp_only=False):
+def mip_bound(rel, K, time_limit=1.0, st=None):
     """A bound from the cast-slot relaxation with K slots: any plan with
     at most K casts gives a solution of it (cast i in slot i, the slots
     after the last unused), so: if it has no solution every plan needs
@@ -406,27 +443,79 @@ def mip_bound(rel, K, time_limit=1.0, st=None, lp_only=False):
     layer per cast, each element's top within its window, the stacking
     precedences and the hmin rule (a cast after e has its top >=
     hb(e) - 1); props, sheets over props and pour inlets are left out.
-    Returns (bound or None if nothing proven, status text)."""
+    Returns (bound or None when nothing was proven in time, status)."""
     import math
-    from scipy.optimize import milp, linprog
+    from scipy.optimize import milp
     st = st or Structure(rel)
     if not st.elems:
         return 0, "empty"
-    mod = slot_model(rel, st, K)
+    t0 = time.perf_counter()
+    try:
+        mod = slot_model(rel, st, K, deadline=t0 + 0.5 * time_limit)
+    except _TooSlow:
+        return None, "too large"
     if mod is None:
-        return K + 1, "no slots"
-    c, cons, integ, bnds, nv = mod
-    if lp_only:
-        res = linprog(c, A_ub=None, A_eq=None, bounds=(0, 1), method="highs",
-                      options={"time_limit": max(0.01, time_limit)}, integrality=None,
-                      ) if False else None
-    opts = {"time_limit": max(0.01, time_limit), "presolve": True, "disp": False}
-    res = milp(c, constraints=[cons], integrality=None if lp_only else integ, bounds=bnds, options=opts)
-    if res.status == 2:          # infeasible
         return K + 1, "infeasible"
+    c, cons, integ, bnds = mod
+    left = time_limit - (time.perf_counter() - t0)
+    if left < 0.05:
+        return None, "time limit"
+    # HiGHS looks at the clock now and then only: it overruns a little
+    opts = {"time_limit": max(0.02, 0.7 * left - 0.03), "presolve": True, "disp": False}
+    res = milp(c, constraints=[cons], integrality=integ, bounds=bnds, options=opts)
+    if res.status == 2:
+        return K + 1, "infeasible"
+    if res.status == 0:
+        return int(math.ceil(res.fun - 1e-6)), "optimal"
     dual = getattr(res, "mip_dual_bound", None)
-    if lp_only:
-        dual = res.fun if res.status == 0 else None
     if dual is None or not math.isfinite(dual):
-        return None, res.message
-    return int(math.ceil(dual - 1e-6)), res.message
+        return None, "time limit"
+    return int(math.ceil(dual - 1e-6)), "time limit"
+
+
+# Below this many elements the search proves the optimum faster than the
+# slot model is built.
+MIP_FROM = 13
+# With less time than this (seconds) the slot model is only tried once
+# scipy.optimize is loaded already.
+IMPORT_FROM = 1.0
+
+
+def root_bound(rel, known=0, time_limit=1.0, upper=None):
+    """The best bound on the casts of a whole plan within `time_limit`
+    seconds: `known` (a bound proven elsewhere), the chain and window
+    bounds, then the slot relaxation with K = bound, bound + 1, ... slots
+    as long as it has no solution (each time one more cast is proven),
+    stopping at `upper` (a valid plan's casts: nothing above it can be
+    proven). Returns (bound, info) with info the parts and the time."""
+    t0 = time.perf_counter()
+    end = t0 + max(0.0, float(time_limit))
+    info = {"known": known}
+    if not rel.n:
+        return known, info
+    st = Structure(rel)
+    _, ch = chain_bound(rel, st)
+    _, wi = window_bound(rel, st)
+    comb = sum(max(ch.get(m, 0), wi.get(m, 0)) for m in set(ch) | set(wi))
+    info["combined"] = comb
+    lb = max(known, comb)
+    # loading scipy.optimize takes about half a second the first time
+    ready = "scipy.optimize" in sys.modules or time_limit >= IMPORT_FROM
+    if rel.n >= MIP_FROM and ready and (upper is None or lb < upper):
+        K = lb
+        while upper is None or K < upper:
+            left = end - time.perf_counter()
+            if left < 0.02:
+                break
+            got, status = mip_bound(rel, K, left, st)
+            info.setdefault("slot_model", []).append((K, status))
+            if got is not None and got > lb:
+                lb = got
+            if status != "infeasible":
+                break
+            K = K + 1
+    if upper is not None:
+        lb = min(lb, upper)         # never above a plan that exists
+    info["bound"] = lb
+    info["ms"] = round(1000.0 * (time.perf_counter() - t0), 1)
+    return lb, info

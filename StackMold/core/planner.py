@@ -45,6 +45,7 @@ from .model import Plan, RULES
 from .relations import Relations, bits
 from . import occupants as _occupants
 from . import castability as _castability
+from . import bounds as _bounds
 
 # Down-closed candidate sets per material and state beyond which a state's
 # branches are the heuristic ones (the search then proves nothing by itself).
@@ -106,6 +107,8 @@ class Search:
         # layers above the lowest empty one that casts may reach (None: all)
         self.horizon = None
         self._closed_cache = {}
+        # a proven bound (bounds.py): a plan with this many casts ends the search
+        self.target = None
 
     # ------------------------------------------------------------ bound
 
@@ -577,6 +580,8 @@ class Search:
                     self.best_casts = g
                     self.best = list(path)
                     self.improved = True
+                    if self.target is not None and g <= self.target:
+                        raise _Timeout()        # proven minimal: nothing to gain
                 return
             lb, exact = hint, False
             if self.best_casts is not None and g + lb >= self.best_casts:
@@ -986,11 +991,15 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
     else:
         base = None
         best = None
+    # stronger proven bounds (bounds.py), from the same budget
+    lb0, _ = _bounds.root_bound(rel, lb0, min(2.0, 0.15 * T, max(0.0, left())),
+                                         upper=len(base) if base else None)
     if rel.n and (best is None or len(best) > lb0):
         if complete:
             # the whole instance first: proves the optimum on small and
             # medium instances
             s = Search(rel, time.perf_counter() + 0.75 * max(0.0, left()), progress, complete=True)
+            s.target = lb0
             finished = s.run(incumbent=base)
             states += s.states
             cancelled = s.cancelled
@@ -1022,6 +1031,7 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
             if left() > 0 and len(best) > lb0:
                 # time left: the whole instance again, now with a tighter bound
                 s2 = Search(rel, deadline, progress, complete=True)
+                s2.target = lb0
                 finished = s2.run(incumbent=best)
                 states += s2.states
                 if s2.best_casts < len(best):
@@ -1042,19 +1052,22 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
     casts = sum(1 for st in steps if st["op"] == "cast")
     if casts <= lb0:
         optimal = True
+    # a finished search proves the cast count itself: that is the bound then
+    lb_plan = casts if optimal else min(lb0, casts)
     search_ms = (time.perf_counter() - t0) * 1000.0
     summary = {
         "casts": casts,
         "cures": sum(1 for st in steps if st["op"] == "cure"),
         "sheet_ops": sum(1 for st in steps if st["op"] in ("add_sheets", "remove_sheets")),
         "prop_ops": sum(1 for st in steps if st["op"] in ("insert_prop", "remove_prop")),
-        "lower_bound_casts": lb0,
+        "lower_bound_casts": lb_plan,
         "optimal": bool(optimal),
         "search_ms": round(search_ms, 1),
         "states_explored": states,
         "rules": RULES,
         "fallback": fallback,
-        "gap": casts - lb0,
+        "gap": casts - lb_plan,
+        "proven": bool(optimal),
     }
     if note:
         summary["note"] = note
