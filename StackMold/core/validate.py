@@ -260,6 +260,16 @@ def summary_problem(summary, casts):
     opt = summary.get("optimal")
     if opt is not None and not isinstance(opt, bool):
         return f"the summary's optimal {opt!r} is not true or false"
+    proven = summary.get("proven")
+    if proven is not None:
+        if not isinstance(proven, bool):
+            return f"the summary's proven {proven!r} is not true or false"
+        if proven and lb is not None and lb != casts:
+            return (f"the summary says the {casts} casts are proven minimal but its lower_bound_casts is {lb}: "
+                    f"a proven cast count is its own bound")
+    gap = summary.get("gap")
+    if gap is not None and lb is not None and gap != casts - lb:
+        return f"the summary's gap {gap!r} is not casts - lower_bound_casts ({casts} - {lb})"
     for key in ("search_ms",):
         v = summary.get(key)
         if v is not None and (not _is_number(v) or not math.isfinite(_as_float(v)) or v < 0):
