@@ -481,13 +481,15 @@ MIP_FROM = 13
 IMPORT_FROM = 1.0
 
 
-def root_bound(rel, known=0, time_limit=1.0, upper=None):
+def root_bound(rel, known=0, time_limit=1.0, upper=None, step_limit=None):
     """The best bound on the casts of a whole plan within `time_limit`
     seconds: `known` (a bound proven elsewhere), the chain and window
     bounds, then the slot relaxation with K = bound, bound + 1, ... slots
     as long as it has no solution (each time one more cast is proven),
     stopping at `upper` (a valid plan's casts: nothing above it can be
-    proven). Returns (bound, info) with info the parts and the time."""
+    proven). `step_limit`: seconds per slot model at most (the last one,
+    which has a solution, proves nothing: it should not take the whole
+    time). Returns (bound, info) with info the parts and the time."""
     t0 = time.perf_counter()
     end = t0 + max(0.0, float(time_limit))
     info = {"known": known}
@@ -507,7 +509,7 @@ def root_bound(rel, known=0, time_limit=1.0, upper=None):
             left = end - time.perf_counter()
             if left < 0.02:
                 break
-            got, status = mip_bound(rel, K, left, st)
+            got, status = mip_bound(rel, K, left if step_limit is None else min(left, step_limit), st)
             info.setdefault("slot_model", []).append((K, status))
             if got is not None and got > lb:
                 lb = got
