@@ -640,8 +640,8 @@ def publish(obj, result):
     obj.PlanText = describe.describe_plan(plan)
     obj.Warnings = [str(w) for w in result.layered.warnings]
     obj.MoldPlacement = result.placement
-    status = (f"{obj.SheetCount} sheets, {obj.CastCount} casts, {obj.CureCount} cures"
-              f" ({'proven optimal' if obj.Optimal else 'not proven optimal'}, lower bound {obj.LowerBound})")
+    status = (f"{obj.SheetCount} sheets, {obj.CastCount} casts ({describe.bound_text(sm)}), "
+              f"{obj.CureCount} cures")
     v = result.verified
     if v is not None:
         status += "; verified" if v.ok else f"; VERIFICATION FAILED at step {v.step}: {v.reason}"

@@ -69,17 +69,30 @@ def step_lines(plan: Plan):
     return out
 
 
+def bound_text(summary):
+    """How far the plan's cast count may be from the fewest possible:
+    "proven optimal", or "not proven minimal: at least 9, gap 3" (the
+    proven lower bound and casts - bound)."""
+    sm = summary or {}
+    if sm.get("optimal"):
+        return "proven optimal"
+    if sm.get("proven"):
+        return "fewest casts proven, but not every castability rule is kept"
+    casts, lb = sm.get("casts"), sm.get("lower_bound_casts")
+    if isinstance(casts, int) and isinstance(lb, int) and not isinstance(lb, bool):
+        return f"not proven minimal: at least {lb}, gap {casts - lb}"
+    return "not proven optimal"
+
+
 def describe_plan(plan: Plan):
     lines = [f"{i + 1:3d}. {t}" for i, t in enumerate(step_lines(plan))]
     sm = plan.summary
     if sm:
-        proven = "proven optimal" if sm.get("optimal") else "not proven optimal"
-        lb = sm.get("lower_bound_casts")
         lines.append("")
-        lines.append(f"{sm.get('casts', plan.count('cast'))} casts, {sm.get('cures', plan.count('cure'))} cures, "
+        lines.append(f"{sm.get('casts', plan.count('cast'))} casts ({bound_text(sm)}), "
+                     f"{sm.get('cures', plan.count('cure'))} cures, "
                      f"{sm.get('sheet_ops', plan.count('add_sheets', 'remove_sheets'))} sheet operations, "
-                     f"{sm.get('prop_ops', plan.count('insert_prop', 'remove_prop'))} prop operations; "
-                     f"{proven}" + (f" (lower bound {lb} casts)" if lb is not None else "")
+                     f"{sm.get('prop_ops', plan.count('insert_prop', 'remove_prop'))} prop operations"
                      + (f"; search {sm['search_ms']:.0f} ms" if isinstance(sm.get("search_ms"), (int, float)) else ""))
         if sm.get("fallback"):
             lines.append("The search did not finish: this is the layer-group fallback plan.")

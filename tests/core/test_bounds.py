@@ -192,3 +192,20 @@ def test_summary_checks_proven_bound():
     assert validate.summary_problem(s, 5) is None
     s.update(gap=2)
     assert "gap" in validate.summary_problem(s, 5)
+
+
+def test_report_says_the_gap_unless_proven():
+    from StackMold.core import describe
+    assert describe.bound_text({"casts": 12, "lower_bound_casts": 9, "optimal": False}) == \
+        "not proven minimal: at least 9, gap 3"
+    assert describe.bound_text({"casts": 9, "lower_bound_casts": 9, "optimal": True, "proven": True}) == \
+        "proven optimal"
+    assert "proven" in describe.bound_text({"casts": 9, "lower_bound_casts": 9, "optimal": False, "proven": True})
+    inst = random_instances.sized(1, 40, 4, 4)
+    p = planner.plan(inst, time_limit=0.3)
+    text = describe.describe_plan(p)
+    s = p.summary
+    if s["proven"]:
+        assert f"{s['casts']} casts (" in text
+    else:
+        assert f"{s['casts']} casts (not proven minimal: at least {s['lower_bound_casts']}, gap {s['gap']})" in text
