@@ -479,6 +479,10 @@ MIP_FROM = 13
 # With less time than this (seconds) the slot model is only tried once
 # scipy.optimize is loaded already.
 IMPORT_FROM = 1.0
+# With less time than this the slot model rarely proves anything (one
+# attempt takes 0.1 to 1 s on the realistic instances): the time is better
+# spent on the search.
+MIP_TIME = 0.5
 
 
 def root_bound(rel, known=0, time_limit=1.0, upper=None, step_limit=None):
@@ -503,7 +507,7 @@ def root_bound(rel, known=0, time_limit=1.0, upper=None, step_limit=None):
     lb = max(known, comb)
     # loading scipy.optimize takes about half a second the first time
     ready = "scipy.optimize" in sys.modules or time_limit >= IMPORT_FROM
-    if rel.n >= MIP_FROM and ready and (upper is None or lb < upper):
+    if rel.n >= MIP_FROM and ready and time_limit >= MIP_TIME and (upper is None or lb < upper):
         K = lb
         while upper is None or K < upper:
             left = end - time.perf_counter()

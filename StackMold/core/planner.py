@@ -992,7 +992,7 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
         base = None
         best = None
     # stronger proven bounds (bounds.py), from the same budget
-    lb0, _ = _bounds.root_bound(rel, lb0, min(2.0, 0.15 * T, max(0.0, left())),
+    lb0, _ = _bounds.root_bound(rel, lb0, min(2.0, 0.1 * T, max(0.0, left())),
                                 upper=len(base) if base else None, step_limit=max(0.25, 0.06 * T))
     if rel.n and (best is None or len(best) > lb0):
         if complete:
