@@ -316,7 +316,7 @@ class _TooSlow(Exception):
     pass
 
 
-def slot_model(rel, st, K, deadline=None):
+def slot_model(rel, st, K, deadline=None, props=True):
     """The cast-slot relaxation with K slots, as (c, constraints,
     integrality, bounds) for scipy.optimize.milp, or None when no
     assignment can exist (some element has no slot). Variables: x[e,k]
@@ -425,11 +425,59 @@ def slot_model(rel, st, K, deadline=None):
             continue
         for k in range(est[e] + 1, K + 1):
             add([Gterm(h, k, 1.0), Fterm(e, k - 1, 1.0)], -inf, 1.0)
+    if props:
+        _prop_rows(rel, st, K, est, lst, var, add, Fterm, Gterm, X, U, check)
     A = coo_matrix((vals, (rows, cols)), shape=(r, nv)).tocsr()
     c = np.zeros(nv)
     for k in range(1, K + 1):
         c[U[k]] = 1.0
     return c, LinearConstraint(A, lo, hi), np.asarray(integ), Bounds(0, 1)
+
+
+def _prop_rows(rel, st, K, est, lst, var, add, Fterm, Gterm, X, U, check):
+    """Props have to come out again. An empty element p next to a cast
+    (touching it, or stacked on it below the stack's top) is a prop in
+    that cast (else it would be part of the poured group). Taking it out
+    later needs the stack at most blocker(p) high (the first sheet over
+    it), but once f is cured the stack never comes below hb(f): so while
+    anything with hb > blocker(p) is cured by the end of the cast, p
+    cannot be such a prop: it is cured before (or, of the same material,
+    in the same cast). W[h,k] >= F[f,k] for hb(f) >= h is "the stack
+    cannot come below h after slot k"."""
+    import numpy as np
+    inf = np.inf
+    L = rel.n_layers
+    hb, layer, material = rel.hb, rel.layer, rel.material
+    top_hb = max((hb[e] for e in st.elems), default=0)
+    W = {}
+    for h in range(top_hb, 0, -1):
+        for k in range(1, K + 1):
+            W[h, k] = var(False)
+            if h < top_hb:
+                add([(W[h, k], 1.0), (W[h + 1, k], -1.0)], 0.0, inf)
+            for f in st.elems:
+                if hb[f] == h:
+                    add([(W[h, k], 1.0), Fterm(f, k, -1.0)], 0.0, inf)
+    check()
+    rem = st.rem
+    for e in st.elems:
+        pairs = [(p, False) for p in bits(rel.touch[e] & rem)] + [(p, True) for p in bits(rel.up[e] & rem)]
+        for p, above in pairs:
+            h = rel.blocker(p) + 1
+            if h > top_hb:
+                continue
+            same = material[p] == material[e]
+            for k in range(est[e], lst[e] + 1):
+                row = [(X[e, k], 1.0), (W[h, k], 1.0), Fterm(p, k - 1, -1.0)]
+                if same and (p, k) in X:
+                    row.append((X[p, k], -1.0))
+                if above:
+                    # only while p lies below the stack: top >= layer(p)
+                    row += [(U[k], 1.0), Gterm(layer[p], k, -1.0)]
+                    add(row, -inf, 2.0)
+                else:
+                    add(row, -inf, 1.0)
+        check()
 
 
 def mip_bound(rel, K, time_limit=1.0, st=None):
@@ -488,9 +536,10 @@ MIP_TIME = 0.5
 def root_bound(rel, known=0, time_limit=1.0, upper=None, step_limit=None):
     """The best bound on the casts of a whole plan within `time_limit`
     seconds: `known` (a bound proven elsewhere), the chain and window
-    bounds, then the slot relaxation with K = bound, bound + 1, ... slots
-    as long as it has no solution (each time one more cast is proven),
-    stopping at `upper` (a valid plan's casts: nothing above it can be
+    bounds, then the slot relaxation with K slots for K = bound, bound + 1,
+    bound + 3, ... while it has no solution (each proves K + 1 casts),
+    until one has a solution (its optimum is the relaxation's), never at or
+    above `upper` (a valid plan's casts: nothing above it can be
     proven). `step_limit`: seconds per slot model at most (the last one,
     which has a solution, proves nothing: it should not take the whole
     time). Returns (bound, info) with info the parts and the time."""
@@ -508,18 +557,25 @@ def root_bound(rel, known=0, time_limit=1.0, upper=None, step_limit=None):
     # loading scipy.optimize takes about half a second the first time
     ready = "scipy.optimize" in sys.modules or time_limit >= IMPORT_FROM
     if rel.n >= MIP_FROM and ready and time_limit >= MIP_TIME and (upper is None or lb < upper):
+        # K slots without a solution proves K + 1 (and so does any K' < K):
+        # K grows by 1, 2, 4... while there is none. Once there is one, its
+        # optimum is the relaxation's own (every solution fits in K slots)
+        step = 1
         K = lb
-        while upper is None or K < upper:
-            left = end - time.perf_counter()
-            if left < 0.02:
-                break
-            got, status = mip_bound(rel, K, left if step_limit is None else min(left, step_limit), st)
+        while time.perf_counter() < end - 0.02:
+            if upper is not None and K >= upper:
+                K = upper - 1
+                if K < lb:
+                    break
+            got, status = mip_bound(rel, K, min(end - time.perf_counter(),
+                                                step_limit or time_limit), st)
             info.setdefault("slot_model", []).append((K, status))
-            if got is not None and got > lb:
-                lb = got
+            if got is not None:
+                lb = max(lb, got)
             if status != "infeasible":
                 break
-            K = K + 1
+            K = lb + step - 1
+            step *= 2
     if upper is not None:
         lb = min(lb, upper)         # never above a plan that exists
     info["bound"] = lb

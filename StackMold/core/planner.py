@@ -992,13 +992,17 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
         base = None
         best = None
     # stronger proven bounds (bounds.py), from the same budget
+    t_bound = time.perf_counter()
     lb0, _ = _bounds.root_bound(rel, lb0, min(2.0, 0.1 * T, max(0.0, left())),
                                 upper=len(base) if base else None, step_limit=max(0.25, 0.06 * T))
+    # that time comes out of the whole-instance search's share, not the re-planning's
+    t_bound = time.perf_counter() - t_bound
     if rel.n and (best is None or len(best) > lb0):
         if complete:
             # the whole instance first: proves the optimum on small and
             # medium instances
-            s = Search(rel, time.perf_counter() + 0.75 * max(0.0, left()), progress, complete=True)
+            s = Search(rel, time.perf_counter() + 0.75 * max(0.0, left() + t_bound) - t_bound, progress,
+                       complete=True)
             s.target = lb0
             finished = s.run(incumbent=base)
             states += s.states
