@@ -480,7 +480,7 @@ def _prop_rows(rel, st, K, est, lst, var, add, Fterm, Gterm, X, U, check):
         check()
 
 
-def mip_bound(rel, K, time_limit=1.0, st=None):
+def mip_bound(rel, K, time_limit=1.0, st=None, props=True):
     """A bound from the cast-slot relaxation with K slots: any plan with
     at most K casts gives a solution of it (cast i in slot i, the slots
     after the last unused), so: if it has no solution every plan needs
@@ -499,7 +499,7 @@ def mip_bound(rel, K, time_limit=1.0, st=None):
         return 0, "empty"
     t0 = time.perf_counter()
     try:
-        mod = slot_model(rel, st, K, deadline=t0 + 0.5 * time_limit)
+        mod = slot_model(rel, st, K, deadline=t0 + 0.5 * time_limit, props=props)
     except _TooSlow:
         return None, "too large"
     if mod is None:

@@ -209,3 +209,22 @@ def test_report_says_the_gap_unless_proven():
         assert f"{s['casts']} casts (" in text
     else:
         assert f"{s['casts']} casts (not proven minimal: at least {s['lower_bound_casts']}, gap {s['gap']})" in text
+
+
+def test_props_have_to_come_out():
+    # 12 elements, 5 layers: without the rule that a prop next to a cast
+    # must come out again, four slots are not needed; with it the bound is
+    # 4, what the planner's (verified) plan needs and what the brute force
+    # finds (about 20 s, so not run here)
+    r = random.Random(255)
+    inst = random_instances.random_instance(
+        seed=255, layers=r.randint(5, 9), grid=(r.randint(2, 4), r.randint(2, 4)), materials=r.randint(2, 3),
+        fill=r.uniform(0.3, 0.7), coherence=r.uniform(0.5, 0.95), dissolvable=False)
+    rel = Relations(inst)
+    assert bounds.combined_bound(rel) == 3
+    assert bounds.mip_bound(rel, 3, 5.0, props=False) == (3, "optimal")
+    assert bounds.mip_bound(rel, 3, 5.0) == (4, "infeasible")
+    p = planner.plan(inst, time_limit=5.0)
+    from StackMold.core import verify
+    assert verify.verify(p).ok
+    assert p.summary["casts"] == 4 == p.summary["lower_bound_casts"]
