@@ -17,10 +17,19 @@ they are built from (each proven where it is defined):
   cast's top is >= hb(e) - 1: an element whose reach is below that has to
   be cast before e.
 
+- props: an empty element next to a cast is a prop, and has to come out
+  again: not possible once the stack is held above the sheet over it.
+
 From them: a per-material longest-chain bound over these precedences
 (`chain_bound`), a per-material bound from the windows (`window_bound`),
-and the LP/MIP relaxation of a cast-slot model solved with HiGHS
-(`mip_bound`). `root_bound` combines them within a time limit.
+and a cast-slot relaxation (one material and one top per cast, the
+precedences, hmin, props) solved as a MIP with SciPy's HiGHS
+(`mip_bound`): only what HiGHS proves is used (no solution with K
+slots, or its optimum). `root_bound` combines them within a time limit.
+
+Independent parts of an instance are not bounded separately and summed:
+casts of different parts can share a cure and a pour (one cast), so
+such a sum is no bound.
 """
 
 import sys
@@ -33,13 +42,13 @@ class Structure:
     """The precedences and windows of the elements of `rem` (all elements
     not cured), from relations `rel`.
 
-    reach(e) bounds the top layer of e's cast. A cast pours whole groups
-    of empty elements (a same-material group touching an element of
-    another material, or an empty one of its own, below the stack would
-    be one group with it): e's group at its cast lies inside e's cast, so
-    it is connected, of e's material, and holds no element that has to be
-    cast strictly before or strictly after e (`before`, `after`), nor one
-    whose window ends below e's layer; the group reaches the cast's top.
+    reach(e) bounds the top layer of e's cast. A cast pours whole
+    connected groups of the empty elements below the stack (props are
+    not empty), each of one material and reaching the stack's top layer.
+    So e's group at its cast lies inside e's cast: it is connected, of
+    e's material, and holds no element that has to be cast strictly
+    before or strictly after e (`before`, `after`), nor one whose window
+    ends below e's layer; and it reaches the cast's top.
     So the top is at most the top layer of e's component in what is
     left; a capped element's top is its own layer (relations.py). The
     windows and the precedences tighten one another, so both are
