@@ -3,7 +3,7 @@ brute-force reference (tests/core/exhaustive.py) on random tiny instances,
 and what each costs on the realistic instances of the gap benchmark:
 
     .venv/bin/python tests/benchmarks/bench_bound.py [--count N] [--seed S] [--hard]
-    .venv/bin/python tests/benchmarks/bench_bound.py --gaps [--time 1.5] [--only knot,bunny-three]
+    .venv/bin/python tests/benchmarks/bench_bound.py --gaps [--time 1.0] [--only knot,bunny-three]
 
 Tiny instances: per bound (the search's own, core/bounds.py's chain,
 window, combined and slot-model bounds and root_bound), how many equal the
@@ -108,7 +108,7 @@ def gaps(a):
         t = time.perf_counter()
         comb = bounds.combined_bound(rel)
         tc = 1000.0 * (time.perf_counter() - t)
-        lb, info = bounds.root_bound(rel, old, a.time, step_limit=max(0.25, 0.4 * a.time))
+        lb, info = bounds.root_bound(rel, old, a.time, step_limit=max(0.25, 0.6 * a.time))  # as planner.plan: 0.1 T and 0.06 T
         b = base.get(name, {}).get("10", {})
         print(f"| {name} | {rel.n} | {b.get('casts', '-')} | {old} | {comb} | {lb} | {tc:.0f} | {info['ms']:.0f} "
               f"| {' '.join(f'{k}:{s}' for k, s in info.get('slot_model', []))} |", flush=True)
@@ -120,7 +120,7 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=5000)
     ap.add_argument("--hard", action="store_true")
     ap.add_argument("--gaps", action="store_true")
-    ap.add_argument("--time", type=float, default=1.5)
+    ap.add_argument("--time", type=float, default=1.0)
     ap.add_argument("--only", default="")
     a = ap.parse_args(argv)
     if a.gaps:
