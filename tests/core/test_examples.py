@@ -114,6 +114,8 @@ def test_vase_bound_sees_the_plaster_around_the_wax(sliced):
     assert [st["material"] for st in plan.steps if st["op"] == "cast"].count("plaster") == 3
     # at the default 4 mm the wax cannot be poured through the 3.93 mm ring
     # it opens into at the neck (layer 15): that ring is cast on its own
+    # (the root bound stays 4; the finished search proves the 5)
     plan = planner.plan(sliced["vase"].instance, time_limit=20)
-    assert plan.summary["casts"] == 5 and plan.summary["lower_bound_casts"] == 4
+    assert plan.summary["casts"] == 5 and plan.summary["proven"] is True
+    assert plan.summary["lower_bound_casts"] == 5 and plan.summary["gap"] == 0
     assert plan.summary["rules"] == "mold-model/2"
