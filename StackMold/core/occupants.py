@@ -132,6 +132,8 @@ def _area(a):
 def _occupant_of_step(sim, step):
     st = _st(sim)
     oid = step.get("id")
+    if not isinstance(oid, str):
+        return None        # a malformed id: the structure check names it
     return st.all.get(oid) or (st.by_component.get(oid) if step.get("op") in ("insert_component", "insert_fixture")
                                else None)
 

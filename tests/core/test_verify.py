@@ -730,3 +730,10 @@ def test_replay_gives_the_state_after_each_step(four_layer):
                                  "e4": "solid", "e5": "empty"}
     assert all(v == "solid" for v in states[-1]["status"].values())
     assert len(replay(Plan(four_layer, [add(2), prop("e2"), cure()]))) == 1
+
+
+@pytest.mark.parametrize("step", [{"op": "insert_fixture", "id": []}, {"op": "insert_component", "id": {}},
+                                  {"op": "remove_fixture", "id": [1]}, {"op": "insert_pin", "id": None}])
+def test_an_occupant_step_with_a_malformed_id_is_named_not_crashed_on(step):
+    r = verify(Plan(_with_led(instances.four_layer_ab()), [step], {}))
+    assert not r.ok and r.step == 0 and "needs 'id'" in r.reason
