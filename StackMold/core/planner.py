@@ -976,6 +976,8 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
     states = 0
     complete = rel.n <= COMPLETE_UP_TO
     cancelled = False
+    from . import lns as _lns
+    found_at = time.perf_counter()       # when the plan kept was found
 
     def left():
         return deadline - time.perf_counter()
@@ -990,12 +992,13 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
         if complete:
             # the whole instance first: proves the optimum on small and
             # medium instances
-            s = Search(rel, time.perf_counter() + 0.75 * max(0.0, left()), progress, complete=True)
+            s = _lns.BudgetSearch(rel, time.perf_counter() + 0.75 * max(0.0, left()), progress, complete=True)
             finished = s.run(incumbent=base)
             states += s.states
             cancelled = s.cancelled
             if s.best_casts < len(base):
                 best = s.best
+                found_at = s.found_at
             elif not finished:
                 fallback = True
                 note = "layer-by-layer plan: the search found nothing better in time"
@@ -1008,26 +1011,23 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
             best, st, fell, cancelled = chunked_dive(
                 rel, time.perf_counter() + 0.6 * max(0.0, left()), size, progress)
             states += st
+            found_at = time.perf_counter()
             if fell:
                 fallback = True
                 note = f"{fell} of {-(-rel.n_layers // size)} stretches of {size} layers planned layer by layer"
         if not optimal and not cancelled and len(best) > lb0 and left() > 0:
-            # then re-plan stretches of the best sequence until the time is up
-            better, st = improve(rel, best, deadline, progress, seed=seed)
+            # then, until the time is up (or the bound is met), re-plan
+            # windows of the best sequence (core/lns.py) and try to prove
+            # it optimal by the whole search again with a tighter bound
+            better, st, at, optimal, cancelled = _lns.improve_until(rel, best, deadline, lb0, seed, progress)
             states += st
             if len(better) < len(best):
                 best = better
-                if fallback:
-                    note += "; then stretches of casts were re-planned one at a time"
-            if left() > 0 and len(best) > lb0:
-                # time left: the whole instance again, now with a tighter bound
-                s2 = Search(rel, deadline, progress, complete=True)
-                finished = s2.run(incumbent=best)
-                states += s2.states
-                if s2.best_casts < len(best):
-                    best = s2.best
+                found_at = at
+                if fallback and complete:
                     fallback, note = False, ""
-                optimal = finished and s2.exhaustive
+                elif fallback:
+                    note += "; then windows of casts were re-planned"
     try:
         groups = group_cures(rel, best, end)
         steps = build_steps(rel, groups)
@@ -1037,6 +1037,7 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
         if base is None:
             base = baseline(rel)
         best, fallback, optimal = base, True, False
+        found_at = time.perf_counter()
         note = f"layer-by-layer plan (internal: {exc})"
         steps = build_steps(rel, group_cures(rel, base, end))
     casts = sum(1 for st in steps if st["op"] == "cast")
@@ -1056,6 +1057,7 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
         "fallback": fallback,
         "gap": casts - lb0,
     }
+    summary["best_found_ms"] = round((found_at - t0) * 1000.0, 1)
     if note:
         summary["note"] = note
     from . import compat      # rule 8: seal steps on interfaces that inhibit a cure

@@ -217,9 +217,10 @@ def test_old_files_get_new_properties(doc, fc):
 
 
 def untimed(plan_json):
-    """The plan without the search's wall-clock time, the one part that may differ."""
+    """The plan without the search's wall-clock times, the one part that may differ."""
     d = json.loads(plan_json)
     d.get("summary", {}).pop("search_ms", None)
+    d.get("summary", {}).pop("best_found_ms", None)
     return d
 
 

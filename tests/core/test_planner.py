@@ -272,7 +272,7 @@ def test_deterministic(inst):
     if not (a.summary["optimal"] and b.summary["optimal"]):
         return      # only a finished search is byte-for-byte reproducible
     for p in (a, b):
-        p.summary["search_ms"] = 0.0
+        p.summary["search_ms"] = p.summary["best_found_ms"] = 0.0
     assert planfile.dumps(a) == planfile.dumps(b)
 
 
@@ -280,6 +280,7 @@ def test_deterministic_worked_examples():
     for f in instances.LAYERED_EXAMPLES.values():
         a, b = planner.plan(f()), planner.plan(f())
         a.summary["search_ms"] = b.summary["search_ms"] = 0.0
+        a.summary["best_found_ms"] = b.summary["best_found_ms"] = 0.0
         assert planfile.dumps(a) == planfile.dumps(b)
 
 

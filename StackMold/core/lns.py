@@ -1,0 +1,405 @@
+"""Large-neighbourhood search over valid cast sequences (the planner's
+upper bound on large instances).
+
+The planner's branch and bound proves small instances optimal, but on
+large ones its depth-first search spends the time in the deep end of the
+tree and often returns its first descent. This search starts from any
+valid cast sequence and only ever moves to valid ones:
+
+- window: fix the casts before i and from j on, and re-plan casts i..j-1
+  exactly (every castable set a branch) between the same two cured sets
+  S_i and S_j: what can follow a cast depends only on the cured set, so
+  any shorter way between them keeps the rest valid;
+- pull: the same with some later casts' elements added to the window's
+  goal (cast earlier, with the window's casts), the later casts shrunk
+  by them and checked again one by one;
+- merge: two casts of one material poured as one, at the first one's
+  place or the second one's, the casts between them checked again;
+- restart: everything after cast i re-planned by a greedy descent with
+  another horizon and another order (a fresh start for the tail).
+
+A changed sequence is taken only when every one of its casts passes the
+planner's own phase check (Search.phase) from the cured set before it,
+with nothing cast over an empty compartment; `replay` does that check.
+Window sizes, positions and moves are drawn from a random generator
+seeded with the plan's seed, and every sub-search is bounded by a number
+of explored states rather than by the clock, so the same seed gives the
+same plan whenever the deadline does not cut the search short. The
+incumbent is kept throughout (anytime); the search stops at the deadline,
+after `max_rounds` rounds, or when the sequence reaches the lower bound.
+"""
+
+import random
+import time
+
+from . import progress as _progress
+from . import planner as _planner
+from .relations import bits
+
+
+TRACE = []
+
+
+class BudgetSearch(_planner.Search):
+    """The planner's search, stopped after `max_states` explored states as
+    well as at the deadline (so that its answer does not depend on the
+    machine's speed), and remembering when it last found a better
+    sequence."""
+
+    def __init__(self, rel, deadline, progress=_progress.NULL, complete=True, max_states=None, cap=None):
+        self.found_at = None
+        super().__init__(rel, deadline, progress, complete)
+        self.max_states = max_states
+        self.cap = cap                # castable sets per material beyond which branches are heuristic
+
+    def _closed_sets(self, ready, cap):
+        return super()._closed_sets(ready, cap if self.cap is None else self.cap)
+
+    # Search.run sets `improved` exactly when it finds a better sequence
+    @property
+    def improved(self):
+        return self._improved
+
+    @improved.setter
+    def improved(self, v):
+        self._improved = v
+        if v:
+            self.found_at = time.perf_counter()
+
+    def _check_time(self):
+        if self.max_states is not None and self.states > self.max_states:
+            self.timed_out = True
+            raise _planner._Timeout()
+        super()._check_time()
+
+
+def cured_before(phases):
+    """cum[i]: the cured set before cast i (cum[len] = everything cast)."""
+    cum = [0]
+    for ph in phases:
+        cum.append(cum[-1] | ph.X)
+    return cum
+
+
+def replay(rel, checker, casts, S=0):
+    """The phases of the casts (material, elements mask) in this order from
+    cured set S, or None when one of them cannot be cast there (something
+    under it still empty, or the planner's phase check refuses it)."""
+    out = []
+    hmin = rel.hmin(S)
+    down = rel.down
+    for m, X in casts:
+        if not X:
+            continue
+        if X & ~rel.mat_mask[m] or X & S:
+            return None
+        SX = S | X
+        for x in bits(X):
+            if down[x] & ~SX:
+                return None
+        ph, _ = checker.phase(S, X, hmin, m)
+        if ph is None:
+            return None
+        out.append(ph)
+        S = SX
+        hmin = ph.hmin
+    return out
+
+
+def is_valid(rel, phases, goal=None):
+    """Does the sequence cast every element of `goal` exactly once, each
+    cast passing the planner's phase check from the cured set before it?"""
+    goal = rel.full if goal is None else goal
+    seen = 0
+    for ph in phases:
+        if seen & ph.X:
+            return False
+        seen |= ph.X
+    if seen != goal:
+        return False
+    checker = _planner.Search(rel, float("inf"), complete=True)
+    return replay(rel, checker, [(ph.material, ph.X) for ph in phases]) is not None
+
+
+class LNS:
+    """State of one large-neighbourhood search (see the module docstring)."""
+
+    def __init__(self, rel, phases, deadline, lower_bound=0, seed=0, progress=_progress.NULL,
+                 max_rounds=None, window_states=3000):
+        self.rel = rel
+        self.deadline = deadline
+        self.lb = lower_bound
+        self.rng = random.Random(seed)
+        self.progress = progress
+        self.max_rounds = max_rounds
+        self.window_states = window_states
+        # phase checks with unlimited prop support, as the complete search
+        self.checker = _planner.Search(rel, float("inf"), complete=True)
+        again = replay(rel, self.checker, [(ph.material, ph.X) for ph in phases])
+        self.best = list(phases) if again is None else again
+        self.valid = again is not None
+        self.states = 0
+        self.rounds = 0
+        self.found_at = None
+        self.cancelled = False
+        self.accepted = {}            # move name -> sequences it shortened
+
+    # ------------------------------------------------------------ moves
+
+    def _sub(self, deadline, states, complete=True):
+        s = BudgetSearch(self.rel, min(self.deadline, deadline), self.progress, complete=complete,
+                         max_states=states)
+        return s
+
+    def window(self, seq, i, j, states):
+        """Casts i..j-1 re-planned exactly between S_i and S_j."""
+        cum = cured_before(seq)
+        s = self._sub(self.deadline, states)
+        s.run(S0=cum[i], goal=cum[j], allowed=cum[j] & ~cum[i], incumbent=seq[i:j])
+        self.states += s.states
+        self.cancelled = self.cancelled or s.cancelled
+        if s.best_casts < j - i:
+            return seq[:i] + s.best + seq[j:]
+        return None
+
+    def pull(self, seq, i, j, states):
+        """Casts i..j-1 re-planned with the elements of a later cast of one
+        of the window's materials that can join them, in at most as many
+        casts; the casts after the window shrunk and checked again."""
+        rel = self.rel
+        if j >= len(seq):
+            return None
+        cum = cured_before(seq)
+        mats = {ph.material for ph in seq[i:j]}
+        later = [k for k in range(j, min(len(seq), j + 8)) if seq[k].material in mats]
+        if not later:
+            return None
+        k = self.rng.choice(later)
+        P = seq[k].X
+        # only the part of it whose stacked-below elements the window can cure
+        ready = 0
+        base = cum[j]
+        for x in sorted(bits(P), key=lambda e: rel.layer[e]):
+            if not (rel.down[x] & ~(base | ready)):
+                ready |= 1 << x
+        if not ready:
+            return None
+        goal = cum[j] | ready
+        s = self._sub(self.deadline, states)
+        s.best_casts = j - i + 1      # only ways with at most j - i casts count
+        s.best = None
+        s.run(S0=cum[i], goal=goal, allowed=goal & ~cum[i])
+        self.states += s.states
+        self.cancelled = self.cancelled or s.cancelled
+        if s.best is None:
+            return None
+        tail = replay(rel, self.checker, [(ph.material, ph.X & ~ready) for ph in seq[j:]], goal)
+        if tail is None:
+            return None
+        return seq[:i] + s.best + tail
+
+    def merge(self, seq, a, b):
+        """Casts a and b (one material) poured as one, at a or at b."""
+        rel = self.rel
+        cum = cured_before(seq)
+        m = seq[a].material
+        U = seq[a].X | seq[b].X
+        mid = [(ph.material, ph.X) for ph in seq[a + 1:b]]
+        for order in ([(m, U)] + mid, mid + [(m, U)]):
+            got = replay(rel, self.checker, order, cum[a])
+            if got is not None:
+                return seq[:a] + got + seq[b + 1:]
+        return None
+
+    def dissolve(self, seq, c):
+        """Cast c taken apart: each of its compartments (connected parts)
+        poured with another cast of its material instead, the nearest that
+        keeps the whole sequence valid. Returns (sequence, whether cast c
+        is gone), or None when no part found another cast."""
+        rel = self.rel
+        m = seq[c].material
+        casts = [(ph.material, ph.X) for ph in seq]
+        moved = False
+        for part in rel.components(seq[c].X):
+            others = [d for d in range(len(casts)) if d != c and casts[d][0] == m and casts[d][1]]
+            others.sort(key=lambda d: (abs(d - c), d))
+            for d in others[:6]:
+                trial = list(casts)
+                trial[d] = (m, trial[d][1] | part)
+                trial[c] = (m, trial[c][1] & ~part)
+                lo = min(c, d)
+                S = 0
+                for _, X in trial[:lo]:
+                    S |= X
+                got = replay(rel, self.checker, trial[lo:], S)
+                if got is not None:
+                    casts = trial
+                    moved = True
+                    break
+        if not moved:
+            return None
+        cum = 0
+        head = []
+        for k, ph in enumerate(seq):
+            if casts[k] != (ph.material, ph.X):
+                break
+            head.append(ph)
+            cum |= ph.X
+        tail = replay(rel, self.checker, casts[len(head):], cum)
+        return head + tail, not casts[c][1]
+
+    def restart(self, seq, i, states):
+        """Everything after cast i by a greedy descent (another horizon and
+        order of the branches)."""
+        rel = self.rel
+        cum = cured_before(seq)
+        s = self._sub(self.deadline, states, complete=False)
+        s.horizon = self.rng.choice((4, 6, 8, 12, 16, None))
+        s.soft = 0.0                  # the first descent that beats the tail
+        s.run(S0=cum[i], goal=rel.full, allowed=rel.full, incumbent=seq[i:])
+        self.states += s.states
+        self.cancelled = self.cancelled or s.cancelled
+        if s.best_casts < len(seq) - i:
+            return seq[:i] + s.best
+        return None
+
+    # ------------------------------------------------------------ loop
+
+    def _pairs(self, seq, span):
+        out = []
+        for a in range(len(seq)):
+            for b in range(a + 1, min(len(seq), a + span + 1)):
+                if seq[a].material == seq[b].material:
+                    out.append((a, b))
+        return out
+
+    def run(self):
+        rng = self.rng
+        if not self.valid:
+            return self.best
+        level = 0
+        while len(self.best) > self.lb and not self.cancelled:
+            if self.max_rounds is not None and self.rounds >= self.max_rounds:
+                break
+            if time.perf_counter() >= self.deadline:
+                break
+            self.rounds += 1
+            seq = self.best
+            n = len(seq)
+            if n < 2:
+                break
+            # wider windows and more states after rounds without a gain
+            wmax = min(n, 6 + 2 * level)
+            states = self.window_states * (1 + level // 2)
+            r = rng.random()
+            name = None
+            new = None
+            if r < 0.25:
+                # the small casts first: they are the easiest to share out
+                sizes = sorted(range(n), key=lambda k: (bin(seq[k].X).count("1"), k))
+                c = sizes[min(n - 1, int(rng.random() ** 2 * n))]
+                got = self.dissolve(seq, c)
+                if got is not None:
+                    name, new = "dissolve", got[0]
+                    if len(new) == n and rng.random() < 0.5:
+                        self.best = new       # same count, other shape: a step sideways
+            elif r < 0.55:
+                w = rng.randint(min(3, n), wmax)
+                i = rng.randrange(0, n - w + 1)
+                name, new = "window", self.window(seq, i, i + w, states)
+            elif r < 0.7:
+                w = rng.randint(min(2, n), max(2, min(n, wmax // 2)))
+                i = rng.randrange(0, n - w + 1)
+                name, new = "pull", self.pull(seq, i, i + w, states)
+            elif r < 0.9:
+                pairs = self._pairs(seq, 4 + level)
+                if pairs:
+                    a, b = rng.choice(pairs)
+                    name, new = "merge", self.merge(seq, a, b)
+                    if new is None and b - a <= wmax:
+                        name, new = "merge-window", self.window(seq, a, b + 1, states)
+            else:
+                i = rng.randrange(0, n)
+                name, new = "restart", self.restart(seq, i, states)
+            if new is not None and len(new) < n:
+                self.best = new
+                self.found_at = time.perf_counter()
+                self.accepted[name] = self.accepted.get(name, 0) + 1
+                if TRACE:
+                    print(f"  {self.found_at - TRACE[0]:.2f}s {len(new)} {name} level {level}", flush=True)
+                level = max(0, level - 2)
+            else:
+                level = min(level + 1, 4 * n)
+        return self.best
+
+
+# proof attempts: the whole instance searched again with every castable
+# set a branch up to this many per material and state (the planner's own
+# COMPLETE_CAP first; a finished search that still left sets out tries
+# the next)
+PROOF_CAPS = (None, 4000, 20000)
+
+
+def improve_until(rel, phases, deadline, lower_bound=0, seed=0, progress=_progress.NULL):
+    """The planner's improvement phase: the LNS and attempts to prove the
+    incumbent optimal by a complete search, taking turns until the
+    deadline, a proof, or the lower bound.
+
+    Returns (phases, states explored, when the best was found (perf_counter)
+    or None, proven optimal, cancelled)."""
+    t_start = time.perf_counter()
+    lns = LNS(rel, phases, deadline, lower_bound, seed, progress)
+    if not lns.valid:
+        return list(phases), 0, None, False, False
+    states = 0
+    found = None
+    optimal = False
+    tried = set()           # (casts, cap) whose proof attempt ran out of time or proved nothing
+    turn = 0
+    while not lns.cancelled and len(lns.best) > lower_bound:
+        now = time.perf_counter()
+        left = deadline - now
+        if left <= 0:
+            break
+        # the LNS first (most gains come early), then a proof attempt
+        lns.deadline = min(deadline, now + max(0.2, (0.5 if turn == 0 else 0.35) * left,
+                                               0.5 * (now - t_start)))
+        before = len(lns.best)
+        lns.run()
+        if len(lns.best) < before:
+            found = lns.found_at
+        turn += 1
+        for cap in PROOF_CAPS:
+            key = (len(lns.best), cap)
+            now = time.perf_counter()
+            if key in tried or now >= deadline or len(lns.best) <= lower_bound:
+                continue
+            tried.add(key)
+            s = BudgetSearch(rel, min(deadline, now + 0.5 * (deadline - now)), progress, complete=True, cap=cap)
+            finished = s.run(incumbent=lns.best)
+            states += s.states
+            if s.cancelled:
+                lns.cancelled = True
+                break
+            if s.best_casts < len(lns.best):
+                lns.best = s.best
+                found = s.found_at
+            if finished and s.exhaustive:
+                optimal = True
+                break
+            if not finished:
+                break           # a larger cap would be slower still
+        if optimal:
+            break
+        lns.deadline = deadline
+    states += lns.states
+    return lns.best, states, found, optimal, lns.cancelled
+
+
+def search(rel, phases, deadline, lower_bound=0, seed=0, progress=_progress.NULL, max_rounds=None):
+    """-> (phases, states explored, time the best was found or None,
+    cancelled): the LNS from a valid sequence `phases` (returned unchanged
+    when it is not valid)."""
+    s = LNS(rel, phases, deadline, lower_bound, seed, progress, max_rounds)
+    out = s.run()
+    return out, s.states, s.found_at, s.cancelled
