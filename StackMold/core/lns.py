@@ -38,6 +38,8 @@ from .relations import bits
 
 
 TRACE = []
+# rounds without a gain after which windows are back to the smallest
+LEVEL_MAX = 12
 
 
 class BudgetSearch(_planner.Search):
@@ -54,6 +56,30 @@ class BudgetSearch(_planner.Search):
 
     def _closed_sets(self, ready, cap):
         return super()._closed_sets(ready, cap if self.cap is None else self.cap)
+
+    def share(self, phases, bounds):
+        """Use caches of phase checks and bounds shared with other searches
+        on the same instance (the LNS re-plans overlapping windows again
+        and again)."""
+        self._phases = phases
+        self.lb_cache = bounds
+        return self
+
+    _phases = None
+
+    def phase(self, S, X, hminS, material):
+        c = self._phases
+        if c is None:
+            return super().phase(S, X, hminS, material)
+        # hminS is rel.hmin(S) on every path of the search; the prop
+        # support depth is part of the answer
+        key = (S, X, hminS, material, self.support_depth)
+        r = c.get(key)
+        if r is None:
+            if len(c) > 400000:
+                c.clear()           # bounded memory on long runs
+            r = c[key] = super().phase(S, X, hminS, material)
+        return r
 
     # Search.run sets `improved` exactly when it finds a better sequence
     @property
@@ -125,7 +151,7 @@ class LNS:
     """State of one large-neighbourhood search (see the module docstring)."""
 
     def __init__(self, rel, phases, deadline, lower_bound=0, seed=0, progress=_progress.NULL,
-                 max_rounds=None, window_states=3000):
+                 max_rounds=None, window_states=3000, cheap_per_round=40):
         self.rel = rel
         self.deadline = deadline
         self.lb = lower_bound
@@ -133,8 +159,13 @@ class LNS:
         self.progress = progress
         self.max_rounds = max_rounds
         self.window_states = window_states
+        # cheap rounds (elements moved between casts, a cast shared out)
+        # per round that re-plans a window
+        self.cheap_per_round = cheap_per_round
         # phase checks with unlimited prop support, as the complete search
-        self.checker = _planner.Search(rel, float("inf"), complete=True)
+        self.phase_cache = {}
+        self.bound_cache = {}
+        self.checker = BudgetSearch(rel, float("inf"), complete=True).share(self.phase_cache, self.bound_cache)
         again = replay(rel, self.checker, [(ph.material, ph.X) for ph in phases])
         self.best = list(phases) if again is None else again
         self.valid = again is not None
@@ -149,7 +180,7 @@ class LNS:
     def _sub(self, deadline, states, complete=True):
         s = BudgetSearch(self.rel, min(self.deadline, deadline), self.progress, complete=complete,
                          max_states=states)
-        return s
+        return s.share(self.phase_cache, self.bound_cache)
 
     def window(self, seq, i, j, states):
         """Casts i..j-1 re-planned exactly between S_i and S_j."""
@@ -248,6 +279,24 @@ class LNS:
         tail = replay(rel, self.checker, casts[len(head):], cum)
         return head + tail, not casts[c][1]
 
+    def shift(self, seq, c, part, d):
+        """Elements `part` of cast c poured with cast d (same material)
+        instead; the sequence from the earlier of the two checked again.
+        Returns the new sequence (cast c dropped when it is left empty)
+        or None."""
+        casts = [(ph.material, ph.X) for ph in seq]
+        m = casts[c][0]
+        casts[d] = (m, casts[d][1] | part)
+        casts[c] = (m, casts[c][1] & ~part)
+        lo = min(c, d)
+        S = 0
+        for ph in seq[:lo]:
+            S |= ph.X
+        got = replay(self.rel, self.checker, casts[lo:], S)
+        if got is None:
+            return None
+        return seq[:lo] + got
+
     def restart(self, seq, i, states):
         """Everything after cast i by a greedy descent (another horizon and
         order of the branches)."""
@@ -273,6 +322,33 @@ class LNS:
                     out.append((a, b))
         return out
 
+    def _sideways(self, seq, c):
+        """An element or a compartment of cast c moved to a nearby cast of
+        its material. Returns a shorter sequence, or None; a sequence as
+        long whose casts are more uneven (the small ones then empty more
+        easily) becomes the incumbent as a step sideways."""
+        rng = self.rng
+        n = len(seq)
+        m = seq[c].material
+        near = [d for d in range(max(0, c - 6), min(n, c + 7)) if d != c and seq[d].material == m]
+        if not near:
+            return None
+        d = rng.choice(near)
+        X = seq[c].X
+        if rng.random() < 0.5:
+            part = 1 << rng.choice(bits(X))
+        else:
+            part = rng.choice(self.rel.components(X))
+        got = self.shift(seq, c, part, d)
+        if got is None:
+            return None
+        if len(got) < n:
+            return got
+        a, b = _spread(got), _spread(seq)
+        if a > b or (a == b and rng.random() < 0.3):
+            self.best = got
+        return None
+
     def run(self):
         rng = self.rng
         if not self.valid:
@@ -284,6 +360,84 @@ class LNS:
             if time.perf_counter() >= self.deadline:
                 break
             self.rounds += 1
+            if self.rounds % (self.cheap_per_round + 1):
+                cheap_round = True
+            else:
+                cheap_round = False
+            if len(self.bound_cache) > 400000:
+                self.bound_cache.clear()
+            seq = self.best
+            n = len(seq)
+            if n < 2:
+                break
+            # wider windows and more states after rounds without a gain
+            wmax = min(n, 6 + 2 * level)
+            states = self.window_states * (1 + level // 2)
+            # the small casts are the easiest to empty
+            sizes = sorted(range(n), key=lambda k: (bin(seq[k].X).count("1"), k))
+            small = sizes[min(n - 1, int(rng.random() ** 2 * n))]
+            r = rng.random()
+            name = None
+            new = None
+            cheap = False
+            t_round = time.perf_counter()
+            if cheap_round and r < 0.8:
+                name, new, cheap = "shift", self._sideways(seq, small), True
+            elif cheap_round:
+                got = self.dissolve(seq, small)
+                cheap = True
+                if got is not None:
+                    name, new = "dissolve", got[0]
+                    if len(new) == n and rng.random() < 0.5:
+                        self.best = new       # same count, other shape: a step sideways
+            else:
+                r = rng.random()
+                if r < 0.45:
+                    w = rng.randint(min(3, n), wmax)
+                    i = rng.randrange(0, n - w + 1)
+                    name, new = "window", self.window(seq, i, i + w, states)
+                elif r < 0.65:
+                    w = rng.randint(min(2, n), max(2, min(n, wmax // 2)))
+                    i = rng.randrange(0, n - w + 1)
+                    name, new = "pull", self.pull(seq, i, i + w, states)
+                elif r < 0.9:
+                    pairs = self._pairs(seq, 4 + level)
+                    if pairs:
+                        a, b = rng.choice(pairs)
+                        name, new = "merge", self.merge(seq, a, b)
+                        if new is None and b - a <= wmax:
+                            name, new = "merge-window", self.window(seq, a, b + 1, states)
+                else:
+                    i = rng.randrange(0, n)
+                    name, new = "restart", self.restart(seq, i, states)
+            if TRACE:
+                k = name or "none"
+                TRACE.append((k, time.perf_counter() - t_round))
+            if new is not None and len(new) < n:
+                self.best = new
+                self.found_at = time.perf_counter()
+                self.accepted[name] = self.accepted.get(name, 0) + 1
+                if TRACE:
+                    print(f"  {self.found_at - TRACE[0]:.2f}s {len(new)} {name} level {level}", flush=True)
+                level = max(0, level - 2)
+            elif not cheap:
+                level += 1
+                if level > LEVEL_MAX:
+                    level = 0         # back to small windows: the others changed meanwhile
+        return self.best
+        level = 0
+        while len(self.best) > self.lb and not self.cancelled:
+            if self.max_rounds is not None and self.rounds >= self.max_rounds:
+                break
+            if time.perf_counter() >= self.deadline:
+                break
+            self.rounds += 1
+            if self.rounds % (self.cheap_per_round + 1):
+                cheap_round = True
+            else:
+                cheap_round = False
+            if len(self.bound_cache) > 400000:
+                self.bound_cache.clear()
             seq = self.best
             n = len(seq)
             if n < 2:
@@ -294,6 +448,28 @@ class LNS:
             r = rng.random()
             name = None
             new = None
+            if r < 0.5:
+                # an element or a compartment moved to another cast of
+                # its material: taken when it empties a cast, or makes the
+                # large casts larger (the small ones then empty more easily)
+                sizes = sorted(range(n), key=lambda k: (bin(seq[k].X).count("1"), k))
+                c = sizes[min(n - 1, int(rng.random() ** 2 * n))]
+                m = seq[c].material
+                near = [d for d in range(max(0, c - 6), min(n, c + 7)) if d != c and seq[d].material == m]
+                if near:
+                    d = rng.choice(near)
+                    X = seq[c].X
+                    if rng.random() < 0.5:
+                        part = 1 << rng.choice(bits(X))
+                    else:
+                        part = rng.choice(self.rel.components(X))
+                    got = self.shift(seq, c, part, d)
+                    if got is not None:
+                        if len(got) < n:
+                            name, new = "shift", got
+                        elif _spread(got) > _spread(seq) or (_spread(got) == _spread(seq) and rng.random() < 0.3):
+                            self.best = got
+                continue
             if r < 0.25:
                 # the small casts first: they are the easiest to share out
                 sizes = sorted(range(n), key=lambda k: (bin(seq[k].X).count("1"), k))
@@ -321,6 +497,9 @@ class LNS:
             else:
                 i = rng.randrange(0, n)
                 name, new = "restart", self.restart(seq, i, states)
+            if TRACE:
+                k = name or "none"
+                TRACE.append((k, time.perf_counter() - t_round))
             if new is not None and len(new) < n:
                 self.best = new
                 self.found_at = time.perf_counter()
@@ -329,7 +508,9 @@ class LNS:
                     print(f"  {self.found_at - TRACE[0]:.2f}s {len(new)} {name} level {level}", flush=True)
                 level = max(0, level - 2)
             else:
-                level = min(level + 1, 4 * n)
+                level += 1
+                if level > LEVEL_MAX:
+                    level = 0         # back to small windows: the others changed meanwhile
         return self.best
 
 
@@ -376,6 +557,7 @@ def improve_until(rel, phases, deadline, lower_bound=0, seed=0, progress=_progre
                 continue
             tried.add(key)
             s = BudgetSearch(rel, min(deadline, now + 0.5 * (deadline - now)), progress, complete=True, cap=cap)
+            s.share(lns.phase_cache, lns.bound_cache)
             finished = s.run(incumbent=lns.best)
             states += s.states
             if s.cancelled:
@@ -394,6 +576,12 @@ def improve_until(rel, phases, deadline, lower_bound=0, seed=0, progress=_progre
         lns.deadline = deadline
     states += lns.states
     return lns.best, states, found, optimal, lns.cancelled
+
+
+def _spread(seq):
+    """Sum of squared cast sizes: larger when the elements gather in fewer,
+    larger casts."""
+    return sum(bin(ph.X).count("1") ** 2 for ph in seq)
 
 
 def search(rel, phases, deadline, lower_bound=0, seed=0, progress=_progress.NULL, max_rounds=None):
