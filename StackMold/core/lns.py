@@ -37,9 +37,11 @@ from . import planner as _planner
 from .relations import bits
 
 
-TRACE = []
 # rounds without a gain after which windows are back to the smallest
 LEVEL_MAX = 12
+# re-planned windows in a row without a gain after which a run gives up
+# (the planner then starts another from elsewhere)
+PATIENCE = 40
 
 
 class BudgetSearch(_planner.Search):
@@ -151,7 +153,8 @@ class LNS:
     """State of one large-neighbourhood search (see the module docstring)."""
 
     def __init__(self, rel, phases, deadline, lower_bound=0, seed=0, progress=_progress.NULL,
-                 max_rounds=None, window_states=3000, cheap_per_round=40):
+                 max_rounds=None, window_states=3000, cheap_per_round=300,
+                 caches=None, patience=None):
         self.rel = rel
         self.deadline = deadline
         self.lb = lower_bound
@@ -163,8 +166,9 @@ class LNS:
         # per round that re-plans a window
         self.cheap_per_round = cheap_per_round
         # phase checks with unlimited prop support, as the complete search
-        self.phase_cache = {}
-        self.bound_cache = {}
+        self.phase_cache, self.bound_cache = caches or ({}, {})
+        # re-planned windows in a row without a gain after which run() returns
+        self.patience = PATIENCE if patience is None else patience
         self.checker = BudgetSearch(rel, float("inf"), complete=True).share(self.phase_cache, self.bound_cache)
         again = replay(rel, self.checker, [(ph.material, ph.X) for ph in phases])
         self.best = list(phases) if again is None else again
@@ -297,6 +301,83 @@ class LNS:
             return None
         return seq[:lo] + got
 
+    def region(self, seq, states):
+        """Ruin and recreate: the elements of one connected region of a few
+        layers (touching or stacked) taken out of their casts, then put
+        back one at a time, lowest first, into the first cast of their
+        material that keeps the sequence valid (the casts that touch them
+        tried first); the ones that fit nowhere planned after the rest by
+        the exact search. Returns the new sequence or None."""
+        rel = self.rel
+        rng = self.rng
+        n = len(seq)
+        k0 = rng.randrange(0, rel.n_layers)
+        k1 = min(rel.n_layers, k0 + rng.randint(2, 6))
+        band = rel.below[k1] & ~rel.below[k0]
+        if not band:
+            return None
+        seed_el = rng.choice(bits(band))
+        R = 1 << seed_el
+        frontier = R
+        while frontier:
+            f = frontier & -frontier
+            frontier ^= f
+            i = f.bit_length() - 1
+            nb = (rel.adj[i] | rel.down[i] | rel.up[i]) & band & ~R
+            R |= nb
+            frontier |= nb
+        # and everything stacked on it (nothing may be cast over an empty
+        # compartment): up to the top, but no more than a few dozen
+        frontier = R
+        while frontier:
+            f = frontier & -frontier
+            frontier ^= f
+            nb = rel.up[f.bit_length() - 1] & ~R
+            R |= nb
+            frontier |= nb
+        if bin(R).count("1") > 40:
+            return None
+        casts = [(ph.material, ph.X & ~R) for ph in seq]
+        casts = [c for c in casts if c[1]]
+        if replay(rel, self.checker, casts) is None:
+            return None
+        left = []
+        for x in sorted(bits(R), key=lambda e: (rel.layer[e], e)):
+            m = rel.material[x]
+            near = 0
+            for y in bits(rel.adj[x] | rel.down[x] | rel.up[x]):
+                near |= 1 << y
+            cand = [p for p in range(len(casts)) if casts[p][0] == m]
+            cand.sort(key=lambda p: (not (casts[p][1] & near), p))
+            placed = False
+            for p in cand[:8]:
+                trial = list(casts)
+                trial[p] = (m, trial[p][1] | (1 << x))
+                if replay(rel, self.checker, trial) is not None:
+                    casts = trial
+                    placed = True
+                    break
+            if not placed:
+                left.append(x)
+        if len(casts) + (1 if left else 0) > n:
+            return None
+        got = replay(rel, self.checker, casts)
+        if got is None:
+            return None
+        if left:
+            S = rel.full
+            for x in left:
+                S &= ~(1 << x)
+            sub = self._sub(self.deadline, states)
+            sub.best_casts = n - len(got) + 1
+            sub.best = None
+            sub.run(S0=S, goal=rel.full, allowed=rel.full & ~S)
+            self.states += sub.states
+            if sub.best is None:
+                return None
+            got = got + sub.best
+        return got
+
     def restart(self, seq, i, states):
         """Everything after cast i by a greedy descent (another horizon and
         order of the branches)."""
@@ -354,7 +435,8 @@ class LNS:
         if not self.valid:
             return self.best
         level = 0
-        while len(self.best) > self.lb and not self.cancelled:
+        idle = 0
+        while len(self.best) > self.lb and not self.cancelled and idle < self.patience:
             if self.max_rounds is not None and self.rounds >= self.max_rounds:
                 break
             if time.perf_counter() >= self.deadline:
@@ -380,9 +462,15 @@ class LNS:
             name = None
             new = None
             cheap = False
-            t_round = time.perf_counter()
-            if cheap_round and r < 0.8:
+            if cheap_round and r < 0.4:
                 name, new, cheap = "shift", self._sideways(seq, small), True
+            elif cheap_round and r < 0.8:
+                got = self.region(seq, self.window_states)
+                cheap = True
+                if got is not None:
+                    name, new = "region", got
+                    if len(got) == n and (_spread(got) > _spread(seq) or rng.random() < 0.3):
+                        self.best = got
             elif cheap_round:
                 got = self.dissolve(seq, small)
                 cheap = True
@@ -410,23 +498,21 @@ class LNS:
                 else:
                     i = rng.randrange(0, n)
                     name, new = "restart", self.restart(seq, i, states)
-            if TRACE:
-                k = name or "none"
-                TRACE.append((k, time.perf_counter() - t_round))
             if new is not None and len(new) < n:
                 self.best = new
                 self.found_at = time.perf_counter()
                 self.accepted[name] = self.accepted.get(name, 0) + 1
-                if TRACE:
-                    print(f"  {self.found_at - TRACE[0]:.2f}s {len(new)} {name} level {level}", flush=True)
                 level = max(0, level - 2)
+                idle = 0
             elif not cheap:
+                idle += 1
                 level += 1
                 if level > LEVEL_MAX:
                     level = 0         # back to small windows: the others changed meanwhile
         return self.best
         level = 0
-        while len(self.best) > self.lb and not self.cancelled:
+        idle = 0
+        while len(self.best) > self.lb and not self.cancelled and idle < self.patience:
             if self.max_rounds is not None and self.rounds >= self.max_rounds:
                 break
             if time.perf_counter() >= self.deadline:
@@ -497,15 +583,10 @@ class LNS:
             else:
                 i = rng.randrange(0, n)
                 name, new = "restart", self.restart(seq, i, states)
-            if TRACE:
-                k = name or "none"
-                TRACE.append((k, time.perf_counter() - t_round))
             if new is not None and len(new) < n:
                 self.best = new
                 self.found_at = time.perf_counter()
                 self.accepted[name] = self.accepted.get(name, 0) + 1
-                if TRACE:
-                    print(f"  {self.found_at - TRACE[0]:.2f}s {len(new)} {name} level {level}", flush=True)
                 level = max(0, level - 2)
             else:
                 level += 1
@@ -522,50 +603,60 @@ PROOF_CAPS = (None, 4000, 20000)
 
 
 def improve_until(rel, phases, deadline, lower_bound=0, seed=0, progress=_progress.NULL):
-    """The planner's improvement phase: the LNS and attempts to prove the
-    incumbent optimal by a complete search, taking turns until the
-    deadline, a proof, or the lower bound.
+    """The planner's improvement phase: LNS runs and attempts to prove the
+    incumbent optimal by a complete search take turns until the deadline,
+    a proof, or the lower bound. A run that stalls (PATIENCE re-planned
+    windows without a gain) hands over to a proof attempt, and the next
+    run starts with another seed, from the incumbent or (every other
+    turn) from `phases` again: different descents end in different
+    local optima.
 
     Returns (phases, states explored, when the best was found (perf_counter)
     or None, proven optimal, cancelled)."""
-    t_start = time.perf_counter()
-    lns = LNS(rel, phases, deadline, lower_bound, seed, progress)
-    if not lns.valid:
+    first = LNS(rel, phases, deadline, lower_bound, seed, progress)
+    if not first.valid:
         return list(phases), 0, None, False, False
+    best = first.best
     states = 0
     found = None
+    # first a systematic sweep of exact stretch re-plans (planner.improve):
+    # on a first descent it gains most, and fast
+    swept, st = _planner.improve(rel, best, deadline, progress, seed=seed)
+    states += st
+    if len(swept) < len(best) and is_valid(rel, swept):
+        best, found = swept, time.perf_counter()
+        first = LNS(rel, best, deadline, lower_bound, seed, progress,
+                    caches=(first.phase_cache, first.bound_cache))
     optimal = False
+    cancelled = False
     tried = set()           # (casts, cap) whose proof attempt ran out of time or proved nothing
     turn = 0
-    while not lns.cancelled and len(lns.best) > lower_bound:
-        now = time.perf_counter()
-        left = deadline - now
-        if left <= 0:
-            break
-        # the LNS first (most gains come early), then a proof attempt
-        lns.deadline = min(deadline, now + max(0.2, (0.5 if turn == 0 else 0.35) * left,
-                                               0.5 * (now - t_start)))
-        before = len(lns.best)
-        lns.run()
-        if len(lns.best) < before:
-            found = lns.found_at
+    run = first
+    while not cancelled and len(best) > lower_bound and time.perf_counter() < deadline:
+        if run is None:
+            start = phases if turn % 2 else best
+            run = LNS(rel, start, deadline, lower_bound, seed * 7919 + turn, progress,
+                      caches=(first.phase_cache, first.bound_cache))
+        run.run()
+        states += run.states
+        cancelled = run.cancelled
+        if len(run.best) < len(best):
+            best, found = run.best, run.found_at
+        run = None
         turn += 1
         for cap in PROOF_CAPS:
-            key = (len(lns.best), cap)
+            key = (len(best), cap)
             now = time.perf_counter()
-            if key in tried or now >= deadline or len(lns.best) <= lower_bound:
+            if cancelled or key in tried or now >= deadline or len(best) <= lower_bound:
                 continue
             tried.add(key)
-            s = BudgetSearch(rel, min(deadline, now + 0.5 * (deadline - now)), progress, complete=True, cap=cap)
-            s.share(lns.phase_cache, lns.bound_cache)
-            finished = s.run(incumbent=lns.best)
+            s = BudgetSearch(rel, min(deadline, now + 0.4 * (deadline - now)), progress, complete=True, cap=cap)
+            s.share(first.phase_cache, first.bound_cache)
+            finished = s.run(incumbent=best)
             states += s.states
-            if s.cancelled:
-                lns.cancelled = True
-                break
-            if s.best_casts < len(lns.best):
-                lns.best = s.best
-                found = s.found_at
+            cancelled = s.cancelled
+            if s.best_casts < len(best):
+                best, found = s.best, s.found_at
             if finished and s.exhaustive:
                 optimal = True
                 break
@@ -573,9 +664,7 @@ def improve_until(rel, phases, deadline, lower_bound=0, seed=0, progress=_progre
                 break           # a larger cap would be slower still
         if optimal:
             break
-        lns.deadline = deadline
-    states += lns.states
-    return lns.best, states, found, optimal, lns.cancelled
+    return best, states, found, optimal, cancelled
 
 
 def _spread(seq):
