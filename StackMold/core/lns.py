@@ -15,8 +15,14 @@ valid cast sequence and only ever moves to valid ones:
   by them and checked again one by one;
 - merge: two casts of one material poured as one, at the first one's
   place or the second one's, the casts between them checked again;
+- shift / dissolve: an element or a compartment of a (small) cast poured
+  with a nearby cast of its material; a cast left empty is gone, and a
+  move that leaves as many casts but more uneven sizes is taken as a step
+  sideways (small casts then empty more easily);
+- region: ruin and recreate: a connected region of a few layers (and
+  what stands on it) taken out and put back element by element;
 - restart: everything after cast i re-planned by a greedy descent with
-  another horizon and another order (a fresh start for the tail).
+  another horizon (a fresh start for the tail).
 
 A changed sequence is taken only when every one of its casts passes the
 planner's own phase check (Search.phase) from the cured set before it,
@@ -25,8 +31,15 @@ Window sizes, positions and moves are drawn from a random generator
 seeded with the plan's seed, and every sub-search is bounded by a number
 of explored states rather than by the clock, so the same seed gives the
 same plan whenever the deadline does not cut the search short. The
-incumbent is kept throughout (anytime); the search stops at the deadline,
-after `max_rounds` rounds, or when the sequence reaches the lower bound.
+incumbent is kept throughout (anytime); a run stops at the deadline,
+after `max_rounds` rounds, after PATIENCE re-planned windows without a
+gain, or when the sequence reaches the lower bound.
+
+improve_until() is the planner's improvement phase: a sweep of exact
+stretch re-plans (planner.improve), then LNS runs with other seeds and
+attempts to prove the incumbent optimal (the whole search again, with
+more castable sets per state if a finished one left some out), until the
+deadline, the lower bound or a proof.
 """
 
 import random
@@ -602,6 +615,17 @@ class LNS:
 PROOF_CAPS = (None, 4000, 20000)
 
 
+def first_search_time(left):
+    """Seconds of `left` for the planner's first whole-instance search:
+    most of a short budget (on small and medium instances it finishes, and
+    proves the optimum, in well under a second), but only a quarter of a
+    long one beyond half a second: where it has not finished by then it
+    seldom gains, and the improvement phase, which searches the whole
+    instance again with a tighter incumbent, makes better use of it."""
+    left = max(0.0, left)
+    return min(0.75 * left, 0.5 + 0.25 * left)
+
+
 def improve_until(rel, phases, deadline, lower_bound=0, seed=0, progress=_progress.NULL):
     """The planner's improvement phase: LNS runs and attempts to prove the
     incumbent optimal by a complete search take turns until the deadline,
@@ -652,6 +676,7 @@ def improve_until(rel, phases, deadline, lower_bound=0, seed=0, progress=_progre
             tried.add(key)
             s = BudgetSearch(rel, min(deadline, now + 0.4 * (deadline - now)), progress, complete=True, cap=cap)
             s.share(first.phase_cache, first.bound_cache)
+            s.target = lower_bound    # a plan at the bound ends it (where Search has a target)
             finished = s.run(incumbent=best)
             states += s.states
             cancelled = s.cancelled

@@ -992,7 +992,7 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
         if complete:
             # the whole instance first: proves the optimum on small and
             # medium instances
-            s = _lns.BudgetSearch(rel, time.perf_counter() + 0.5 * max(0.0, left()), progress, complete=True)
+            s = _lns.BudgetSearch(rel, time.perf_counter() + _lns.first_search_time(left()), progress, complete=True)
             finished = s.run(incumbent=base)
             states += s.states
             cancelled = s.cancelled

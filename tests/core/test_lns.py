@@ -73,7 +73,7 @@ def test_lns_improves_the_layer_by_layer_start_to_the_optimum():
     inst = instances.figurine_layers()
     rel = _rel(inst)
     base = planner.baseline(rel)
-    opt = exhaustive.min_casts(inst)
+    opt = 3         # proven by the brute force (test_planner: test_figurine_optimum)
     assert len(base) > opt
     s = lns.LNS(rel, base, float("inf"), lower_bound=opt, seed=0, max_rounds=5000)
     out = s.run()
