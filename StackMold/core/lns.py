@@ -637,20 +637,20 @@ def improve_until(rel, phases, deadline, lower_bound=0, seed=0, progress=_progre
 
     Returns (phases, states explored, when the best was found (perf_counter)
     or None, proven optimal, cancelled)."""
-    first = LNS(rel, phases, deadline, lower_bound, seed, progress)
-    if not first.valid:
-        return list(phases), 0, None, False, False
-    best = first.best
+    best = list(phases)
     states = 0
     found = None
-    # first a systematic sweep of exact stretch re-plans (planner.improve):
-    # on a first descent it gains most, and fast
+    # first a systematic sweep of exact stretch re-plans (planner.improve,
+    # valid by construction): on a first descent it gains most, and fast
     swept, st = _planner.improve(rel, best, deadline, progress, seed=seed)
     states += st
-    if len(swept) < len(best) and is_valid(rel, swept):
+    if len(swept) < len(best):
         best, found = swept, time.perf_counter()
-        first = LNS(rel, best, deadline, lower_bound, seed, progress,
-                    caches=(first.phase_cache, first.bound_cache))
+    if len(best) <= lower_bound or time.perf_counter() >= deadline:
+        return best, states, found, False, False
+    first = LNS(rel, best, deadline, lower_bound, seed, progress)
+    if not first.valid:
+        return best, states, found, False, False
     optimal = False
     cancelled = False
     tried = set()           # (casts, cap) whose proof attempt ran out of time or proved nothing

@@ -1,6 +1,7 @@
 """How far from optimal the planner's plans are on realistic instances
 (tests/benchmarks/gap_instances.py): per instance and time limit, casts,
-lower bound, gap (casts - bound), proven, time to the best plan, verified.
+lower bound, gap (casts - bound), proven, time to the best plan
+(summary best_found_ms), verified, and the machine's load average.
 
     .venv/bin/python tests/benchmarks/bench_gaps.py [--limits 1,10,60] [--only knot,bunny-cap]
         [--save FILE.json] [--compare FILE.json]
@@ -12,6 +13,7 @@ gaps of both. Asserts nothing.
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -50,7 +52,8 @@ def main(argv=None):
     old = json.loads(Path(a.compare).read_text()) if a.compare else {}
     rows = {}
     sums = {L: [0, 0] for L in limits}
-    head = "| instance | layers | elements | materials | limit | casts | bound | gap | proven | best at | verified |"
+    head = ("| instance | layers | elements | materials | limit | casts | bound | gap | proven | best at | verified "
+            "| load |")
     if old:
         head += " before: casts | bound | gap |"
     print(head)
@@ -59,11 +62,14 @@ def main(argv=None):
         n = sum(len(l.elements) for l in inst.layers)
         for L in limits:
             r = run(inst, L)
-            r.update(layers=len(inst.layers), elements=n, materials=len(inst.used_materials()))
+            # the 1-minute load average after the run: the machine may be shared
+            r.update(layers=len(inst.layers), elements=n, materials=len(inst.used_materials()),
+                     load=round(os.getloadavg()[0], 1))
             rows.setdefault(name, {})[f"{L:g}"] = r
             best = "-" if r["best_s"] is None else f"{r['best_s']:.2f} s"
             line = (f"| {name} | {r['layers']} | {n} | {r['materials']} | {L:g} s | {r['casts']} | {r['bound']} "
-                    f"| {r['gap']} | {'yes' if r['proven'] else 'no'} | {best} | {'yes' if r['verified'] else 'NO'} |")
+                    f"| {r['gap']} | {'yes' if r['proven'] else 'no'} | {best} | {'yes' if r['verified'] else 'NO'} "
+                    f"| {r['load']:.1f} |")
             sums[L][0] += r["gap"]
             o = old.get(name, {}).get(f"{L:g}")
             if old:
