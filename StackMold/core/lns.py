@@ -91,7 +91,7 @@ class BudgetSearch(_planner.Search):
         key = (S, X, hminS, material, self.support_depth)
         r = c.get(key)
         if r is None:
-            if len(c) > 400000:
+            if len(c) > 100000:
                 c.clear()           # bounded memory on long runs
             r = c[key] = super().phase(S, X, hminS, material)
         return r
@@ -459,7 +459,7 @@ class LNS:
                 cheap_round = True
             else:
                 cheap_round = False
-            if len(self.bound_cache) > 400000:
+            if len(self.bound_cache) > 100000:
                 self.bound_cache.clear()
             seq = self.best
             n = len(seq)
@@ -519,89 +519,6 @@ class LNS:
                 idle = 0
             elif not cheap:
                 idle += 1
-                level += 1
-                if level > LEVEL_MAX:
-                    level = 0         # back to small windows: the others changed meanwhile
-        return self.best
-        level = 0
-        idle = 0
-        while len(self.best) > self.lb and not self.cancelled and idle < self.patience:
-            if self.max_rounds is not None and self.rounds >= self.max_rounds:
-                break
-            if time.perf_counter() >= self.deadline:
-                break
-            self.rounds += 1
-            if self.rounds % (self.cheap_per_round + 1):
-                cheap_round = True
-            else:
-                cheap_round = False
-            if len(self.bound_cache) > 400000:
-                self.bound_cache.clear()
-            seq = self.best
-            n = len(seq)
-            if n < 2:
-                break
-            # wider windows and more states after rounds without a gain
-            wmax = min(n, 6 + 2 * level)
-            states = self.window_states * (1 + level // 2)
-            r = rng.random()
-            name = None
-            new = None
-            if r < 0.5:
-                # an element or a compartment moved to another cast of
-                # its material: taken when it empties a cast, or makes the
-                # large casts larger (the small ones then empty more easily)
-                sizes = sorted(range(n), key=lambda k: (bin(seq[k].X).count("1"), k))
-                c = sizes[min(n - 1, int(rng.random() ** 2 * n))]
-                m = seq[c].material
-                near = [d for d in range(max(0, c - 6), min(n, c + 7)) if d != c and seq[d].material == m]
-                if near:
-                    d = rng.choice(near)
-                    X = seq[c].X
-                    if rng.random() < 0.5:
-                        part = 1 << rng.choice(bits(X))
-                    else:
-                        part = rng.choice(self.rel.components(X))
-                    got = self.shift(seq, c, part, d)
-                    if got is not None:
-                        if len(got) < n:
-                            name, new = "shift", got
-                        elif _spread(got) > _spread(seq) or (_spread(got) == _spread(seq) and rng.random() < 0.3):
-                            self.best = got
-                continue
-            if r < 0.25:
-                # the small casts first: they are the easiest to share out
-                sizes = sorted(range(n), key=lambda k: (bin(seq[k].X).count("1"), k))
-                c = sizes[min(n - 1, int(rng.random() ** 2 * n))]
-                got = self.dissolve(seq, c)
-                if got is not None:
-                    name, new = "dissolve", got[0]
-                    if len(new) == n and rng.random() < 0.5:
-                        self.best = new       # same count, other shape: a step sideways
-            elif r < 0.55:
-                w = rng.randint(min(3, n), wmax)
-                i = rng.randrange(0, n - w + 1)
-                name, new = "window", self.window(seq, i, i + w, states)
-            elif r < 0.7:
-                w = rng.randint(min(2, n), max(2, min(n, wmax // 2)))
-                i = rng.randrange(0, n - w + 1)
-                name, new = "pull", self.pull(seq, i, i + w, states)
-            elif r < 0.9:
-                pairs = self._pairs(seq, 4 + level)
-                if pairs:
-                    a, b = rng.choice(pairs)
-                    name, new = "merge", self.merge(seq, a, b)
-                    if new is None and b - a <= wmax:
-                        name, new = "merge-window", self.window(seq, a, b + 1, states)
-            else:
-                i = rng.randrange(0, n)
-                name, new = "restart", self.restart(seq, i, states)
-            if new is not None and len(new) < n:
-                self.best = new
-                self.found_at = time.perf_counter()
-                self.accepted[name] = self.accepted.get(name, 0) + 1
-                level = max(0, level - 2)
-            else:
                 level += 1
                 if level > LEVEL_MAX:
                     level = 0         # back to small windows: the others changed meanwhile
