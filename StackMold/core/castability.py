@@ -783,3 +783,20 @@ def _vent_problem(ctx, cast, comp, vents, sprue_discs, th):
                     f"farther than {th['vent_spacing'] / 2:g} mm from any vent or opening (e.g. at "
                     f"{p.x:.1f}, {p.y:.1f}): trapped air; add a vent there")
     return None
+
+
+# ------------------------------------------------------------ minimum batch
+
+def merge_small_casts(rel, phases, th, spillage=0.15, end=None, build=None):
+    """Rule 1's minimum batch on the planner's cast sequence: casts below
+    `min_batch_ml` joined to another cast of their material where the
+    sequence stays valid (batches.merge_small_casts), within a fifth of the
+    time left before `end`."""
+    import time
+    from . import batches
+    deadline = None
+    if end is not None:
+        now = time.perf_counter()
+        deadline = now + 0.2 * max(0.0, end - now)
+    return batches.merge_small_casts(rel, phases, float(th.get("min_batch_ml", 0.0) or 0.0), spillage,
+                                     deadline, build)

@@ -34,7 +34,7 @@ from shapely.geometry import MultiPolygon, Polygon, box
 
 from . import components as component_library
 from . import brushes as selectors
-from . import castability, meshio, slicer
+from . import batches, castability, meshio, slicer
 from .errors import InputError, MeshError, ParameterError
 from .materials import MaterialLibrary
 from .model import Component, Element, Instance, Layer, Layered
@@ -485,7 +485,12 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
                             f"covered by a later part or brush); pick faces that run across layers")
     # rule 1 (castability.md): regularise every layer at min_feature before
     # elements are formed, and report the largest change
+    before_reg = all_regions
     all_regions, change, changed = _regularise(all_regions, options)
+    warnings += _vanished_parts(placed, sections, before_reg, all_regions, options)
+    all_regions, absorbed = _small_regions(all_regions, placed, sections, t, options, changed)
+    if absorbed:
+        warnings.append(batches.absorbed_warning(absorbed, options.min_batch_ml))
     objects = [_union([g for _, g in regs]) for regs in all_regions]
     if change is not None and all(o.is_empty for o in objects):
         raise ParameterError(f"every section of the model is narrower than min_feature {options.min_feature:g} mm: "
@@ -604,6 +609,9 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
             warnings.append(f"parts narrower than min_feature {options.min_feature:g} mm were removed or merged "
                             f"(regularisation): the object changes by up to {mm:.2f} mm (layer {k}{where}); "
                             f"thicken the model there, or use a smaller --min-feature if your laser cuts finer")
+    if absorbed:
+        # rule 1's minimum batch: what changed material, in the trimmed layers
+        inst.extra["small_regions"] = [dict(a, layers=[a["layers"][0] - k0, a["layers"][1] - k0]) for a in absorbed]
     if reg is not None:
         inst.extra["regularisation"] = dict(reg, at=list(reg["at"]) if reg["at"] else None,
                                             min_feature=float(options.min_feature))
@@ -645,6 +653,53 @@ def _regularise(all_regions, options):
             if worst is None or mm > worst[0]:
                 worst = (mm, k, xy)
     return out, worst, changed
+
+
+def _vanished_parts(placed, sections, before, after, options):
+    """A part the regularisation took away whole (every section of it
+    narrower than min_feature, e.g. a thin wall around a core) is named: the
+    deviation alone would not say that a part is gone."""
+    if len(placed) < 2 or before is after:
+        return []
+    out = []
+    for i, m in enumerate(placed):
+        had = left = 0.0
+        for k, sec in enumerate(sections[i]):
+            poly = sec[0]
+            if poly.is_empty:
+                continue
+            was = [g for mat, g in before[k] if mat == m.material]
+            now = [g for mat, g in after[k] if mat == m.material]
+            had += _inter(poly, _union(was)).area if was else 0.0
+            left += _inter(poly, _union(now)).area if now else 0.0
+        if had > 0 and left < 0.01 * had:
+            into = sorted({mat for k in range(len(after)) for mat, g in after[k]
+                           if not sections[i][k][0].is_empty and _inter(sections[i][k][0], g).area > 0} - {m.material})
+            out.append(f"part '{m.name}' ({m.material}) is narrower than min_feature {options.min_feature:g} mm "
+                       f"everywhere and is gone from the mold (regularisation)"
+                       f"{': its place is ' + ', '.join(into) if into else ''}; thicken it, or use a smaller "
+                       f"--min-feature if your laser cuts finer")
+    return out
+
+
+def _small_regions(all_regions, placed, sections, t, options, changed):
+    """Rule 1's minimum batch (batches.absorb_small_regions): regions of a
+    material that can never make a batch become their neighbour; the parts
+    that are themselves below a batch stay. `changed` gets the pieces."""
+    mb = float(getattr(options, "min_batch_ml", 0.0) or 0.0)
+    if mb <= 0:
+        return all_regions, []
+    spill = float(getattr(options, "spillage", 0.15))
+    factor = t / 1000.0 * (1.0 + spill)
+    whole = []
+    for i, m in enumerate(placed):
+        fps = {k: sec[0] for k, sec in enumerate(sections[i]) if not sec[0].is_empty}
+        if sum(g.area for g in fps.values()) * factor < mb:
+            whole.append((m.material, fps))
+    out, absorbed, moved = batches.absorb_small_regions(all_regions, t, mb, spill, whole, options.eps_area)
+    for k, g in moved.items():
+        changed[k] = _union([changed.get(k, MultiPolygon()), g])
+    return out, absorbed
 
 
 def _cut_lips(all_regions, lips):

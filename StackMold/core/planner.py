@@ -1028,6 +1028,7 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
                     best = s2.best
                     fallback, note = False, ""
                 optimal = finished and s2.exhaustive
+    best = _castability.merge_small_casts(rel, best, th, spillage, end, lambda ph: build_steps(rel, group_cures(rel, ph, end)))
     try:
         groups = group_cures(rel, best, end)
         steps = build_steps(rel, groups)

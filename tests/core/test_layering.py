@@ -126,14 +126,14 @@ def test_brushes_on_mesh_depth_and_chord():
     V, F = box_mesh(0, 0, 0, 20, 10, 9)
     part = PartSpec((V, F), "resin_black")
     side = [10, 11]       # the x = 20 side
-    inst = layered([part], [Brush(0, side, "silicone_red", depth=2.0)]).instance
+    inst = layered([part], [Brush(0, side, "silicone_red", depth=2.0)], min_batch_ml=0).instance   # brush geometry, not batches
     check_partition(inst)
     for layer in inst.layers:
         red = [e for e in layer.elements if e.material == "silicone_red"]
         assert len(red) == 1 and red[0].area == pytest.approx(20.0, rel=1e-6)
         assert red[0].polygon.bounds[0] == pytest.approx(18.0)
     # Chord mode on two sides meeting at a corner: the triangle under the chord.
-    inst = layered([part], [Brush(0, [10, 11, 6, 7], "silicone_red", mode="chord")]).instance
+    inst = layered([part], [Brush(0, [10, 11, 6, 7], "silicone_red", mode="chord")], min_batch_ml=0).instance
     red = [e for e in inst.layers[0].elements if e.material == "silicone_red"][0]
     assert red.area == pytest.approx(0.5 * 20 * 10, rel=1e-6)   # corner (20,10), chord (20,0)-(0,10)
 
@@ -145,7 +145,7 @@ def test_brush_on_brep_faces():
     faces = shapes.face_list(solid)
     xmax = [i for i, f in enumerate(faces) if np.isclose(shapes.bounds(f)[0][0], 20)]
     assert len(xmax) == 1
-    inst = layered([PartSpec(solid, "resin_black")], [Brush(0, xmax, "silicone_red", depth=2.0)]).instance
+    inst = layered([PartSpec(solid, "resin_black")], [Brush(0, xmax, "silicone_red", depth=2.0)], min_batch_ml=0).instance
     check_partition(inst)
     red = [e for e in inst.layers[1].elements if e.material == "silicone_red"][0]
     assert red.area == pytest.approx(20.0, rel=1e-4)
@@ -329,7 +329,7 @@ def stacked_box(rows=10, size=10.0, height=20.0):
 def test_selector_brushes_split_a_part_by_height():
     from StackMold.core import brushes
     parts = [PartSpec(stacked_box(), "resin_black")]
-    L = layered(parts, [Brush(0, brushes.parse("z>10"), "silicone_red", 2.0)], sheet_thickness=2.0)
+    L = layered(parts, [Brush(0, brushes.parse("z>10"), "silicone_red", 2.0)], sheet_thickness=2.0, min_batch_ml=0)
     assert not any("repaired" in w or "inside out" in w for w in L.warnings)
     mats = [{e.material for e in l.elements} for l in L.instance.layers]
     assert len(mats) == 10
@@ -340,7 +340,7 @@ def test_selector_brushes_split_a_part_by_height():
     assert any("paints" in w and "z>10" in w for w in L.warnings)
     check_partition(L.instance)
     # A cap: the top 15 % of the height, painted through the whole section.
-    L = layered(parts, [Brush(0, brushes.parse("top:15"), "silicone_red", 20.0)], sheet_thickness=2.0)
+    L = layered(parts, [Brush(0, brushes.parse("top:15"), "silicone_red", 20.0)], sheet_thickness=2.0, min_batch_ml=0)
     mats = [{e.material for e in l.elements} for l in L.instance.layers]
     assert mats[-1] == {"silicone_red"} and mats[0] == {"resin_black"}
     with pytest.raises(ParameterError, match="picks no triangles"):
