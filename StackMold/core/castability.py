@@ -213,6 +213,69 @@ def regularise_layer(regions, width, eps_area, grid=None, record=None):
     return out, (worst, xy)
 
 
+def align_interfaces(all_regions, tol, eps_area, grid=None, width=0.0, record=None):
+    """Per layer [(material, geometry)] -> (regions, area moved). Where the
+    boundary between two materials in a layer lies within `tol` of the
+    same boundary in the layer below (sections of different parts meet
+    there, each simplified on its own), the sliver between them takes the
+    material below it: a wall over its core stays a wall, instead of each
+    overhanging the other by a few hundredths of a millimetre, which would
+    chain their casts layer by layer. Only slivers narrower than 2 tol that
+    join a piece of the material below move, and only when that leaves no
+    new piece in the layer and no piece narrower than `width`."""
+    if tol <= 0 or len(all_regions) < 2:
+        return all_regions, 0.0
+
+    def fix(g):
+        g = g if g.is_valid else shapely.make_valid(g)
+        if grid:
+            g = shapely.set_precision(g, grid)
+        return _mp(g)
+
+    out = [list(all_regions[0])]
+    moved = 0.0
+    for k in range(1, len(all_regions)):
+        regs = {m: _mp(g) for m, g in all_regions[k] if not g.is_empty}
+        below = {m: _mp(g) for m, g in out[k - 1] if not g.is_empty}
+        if len(regs) < 2:
+            out.append(list(all_regions[k]))
+            continue
+        changed = False
+        for m in sorted(regs):
+            for m2 in sorted(below):
+                if m2 == m or m2 not in regs:
+                    continue
+                over = regs[m].intersection(below[m2])
+                if over.area <= eps_area:
+                    continue
+                move = []
+                for p in _polys(over):
+                    if p.area <= eps_area or not p.buffer(-tol, **MITRE).is_empty:
+                        continue
+                    # a sliver along the boundary shares a good part of its outline with m2
+                    if p.buffer(1e-6).intersection(regs[m2].boundary).length < 0.25 * p.length:
+                        continue
+                    move.append(p)
+                if not move:
+                    continue
+                mv = _union(move)
+                new_m = fix(regs[m].difference(mv))
+                new_m2 = fix(_union([regs[m2], mv]))
+                if len(_polys(new_m2)) > len(_polys(regs[m2])) or len(_polys(new_m)) > len(_polys(regs[m])) \
+                        or any(p.area <= eps_area for p in _polys(new_m) + _polys(new_m2)):
+                    continue        # it would leave a loose sliver: keep the layer as it is
+                if width > 0 and any(narrow(p, width) for p in _polys(new_m)) and \
+                        not any(narrow(p, width) for p in _polys(regs[m])):
+                    continue        # the strip it loses would make it too thin to cut
+                regs[m], regs[m2] = new_m, new_m2
+                moved += mv.area
+                changed = True
+                if record is not None:
+                    record.append((k, mv))
+        out.append([(m, g) for m, g in sorted(regs.items()) if not g.is_empty] if changed else list(all_regions[k]))
+    return out, moved
+
+
 # ------------------------------------------------------------ rule 2: inlet
 
 def has_disc(region, diameter):

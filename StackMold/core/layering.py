@@ -488,6 +488,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     before_reg = all_regions
     all_regions, change, changed = _regularise(all_regions, options)
     warnings += _vanished_parts(placed, sections, before_reg, all_regions, options)
+    all_regions = _align(all_regions, options, changed)
     all_regions, absorbed = _small_regions(all_regions, placed, sections, t, options, changed)
     if absorbed:
         warnings.append(batches.absorbed_warning(absorbed, options.min_batch_ml))
@@ -680,6 +681,24 @@ def _vanished_parts(placed, sections, before, after, options):
                        f"{': its place is ' + ', '.join(into) if into else ''}; thicken it, or use a smaller "
                        f"--min-feature if your laser cuts finer")
     return out
+
+
+def _align(all_regions, options, changed):
+    """Boundaries between materials that lie within the slicing's own
+    tolerance of the same boundary in the layer below are made to coincide
+    (castability.align_interfaces): sections of two parts meeting there are
+    simplified one by one, and their few-hundredths overhangs would stack
+    the casts of a wall and its core layer by layer. `changed` gets the
+    moved slivers (their exact faces no longer match)."""
+    tol = 2.0 * float(options.chordal_tolerance)
+    if tol <= 0 or len({m for regs in all_regions for m, _ in regs}) < 2:
+        return all_regions
+    moved = []
+    out, _ = castability.align_interfaces(all_regions, tol, options.eps_area, GRID, float(options.min_feature),
+                                          record=moved)
+    for k, g in moved:
+        changed[k] = _union([changed.get(k, MultiPolygon()), g])
+    return [[(m, slicer.as_multipolygon(g)) for m, g in regs] for regs in out]
 
 
 def _small_regions(all_regions, placed, sections, t, options, changed):

@@ -392,9 +392,50 @@ def check_build(folder, plan=None):
                              f"the sheet of layer {k} lacks {missing - allowed:.1f} mm2 that is neither cavity nor a hole: "
                              "the cast would flood there"))
 
+    _check_pins_and_bars(extra.get("pins") or [], records, regions, inst, d, res)
     _check_step(folder, files, records, res, report.get("laser", {}).get("stock_thickness_mm"))
     _check_stl(folder, files, res)
     return res
+
+
+def _check_pins_and_bars(pins, records, regions, inst, d, res):
+    """Castability rule 5 in the files: every pin of the plan is a part of
+    the build (a steel cylinder in the STEP), and every hold-down bar a pin
+    hangs from is cut: its path is the plan's bar (on the sheet outline)
+    less the pin's hole, within the kerf."""
+    from shapely import wkt
+    by_pin = {}
+    for r in records:
+        if r.get("kind") in ("pin", "bar"):
+            by_pin.setdefault((r["kind"], r.get("pin")), r)
+    for pin in pins:
+        if not isinstance(pin, dict):
+            continue
+        pid = pin.get("id")
+        if ("pin", pid) not in by_pin:
+            res.problems.append(Finding(str(pid), "report.json", "the plan's pin is not a part of the build "
+                                                                 "(not in the STEP or the catalog)"))
+        if pin.get("anchor") != "bar":
+            continue
+        r = by_pin.get(("bar", pid))
+        if r is None or "stock" not in r:
+            res.problems.append(Finding(str(pid), "laser", "its hold-down bar is not cut in the laser files"))
+            continue
+        got = regions.get(r["id"])
+        if got is None:
+            continue          # its path could not be read: reported above
+        try:
+            want = wkt.loads(pin["bar"]).intersection(inst.outline)
+            x, y = float(pin["xy"][0]), float(pin["xy"][1])
+            want = want.difference(Point(x, y).buffer(0.5 * float(pin["diameter"]), 32))
+        except Exception:
+            res.problems.append(Finding(r["id"], "plan.json", "the plan's hold-down bar cannot be read"))
+            continue
+        diff = got.symmetric_difference(want).area
+        if diff > _tol(want) + 0.5 * d * want.length:
+            res.problems.append(Finding(r["id"], f"laser/sheet_{r['stock']:02d}.svg",
+                                        f"the hold-down bar is cut {got.area:.1f} mm2, the plan's bar is "
+                                        f"{want.area:.1f} mm2 ({diff:.1f} mm2 apart)"))
 
 
 _polys = polygons
@@ -467,11 +508,36 @@ def _check_step(folder, files, records, res, thickness=None):
             if abs(vol - flat) > 0.02 * flat + 1.0:
                 res.problems.append(Finding(pid, "mold.step", f"is {vol:.0f} mm3, the laser part {flat:.0f} mm3 "
                                                               f"({r['area_mm2']:.1f} mm2 x {thickness:g} mm)"))
+        if r.get("kind") == "pin" and S.is_closed_solid(shape):
+            why = _pin_solid_problem(shape, r)
+            if why:
+                res.problems.append(Finding(pid, "mold.step", why))
         want = (r.get("color") or "").lower()
         if color is None:
             res.problems.append(Finding(pid, "mold.step", f"carries no colour (should be {want})"))
         elif want and color.lower() != want:
             res.problems.append(Finding(pid, "mold.step", f"has colour {color}, the part is {want}"))
+
+
+def _pin_solid_problem(shape, r):
+    """Why the STEP solid is not the pin of the record (None if it is): a
+    cylinder of its diameter and length standing at its place."""
+    try:
+        dia, length = float(r["diameter_mm"]), float(r["length_mm"])
+        x, y, z0 = float(r["xy"][0]), float(r["xy"][1]), float(r["z0"])
+    except (KeyError, TypeError, ValueError, IndexError):
+        return None
+    vol = S.volume(shape)
+    want = math.pi * (0.5 * dia) ** 2 * length
+    if abs(vol - want) > 0.02 * want + 0.05:
+        return f"is {vol:.1f} mm3, a steel pin of {dia:g} x {length:g} mm is {want:.1f} mm3"
+    b = S.bbox(shape)
+    tol = 0.05
+    if (abs(0.5 * (b[0] + b[3]) - x) > tol or abs(0.5 * (b[1] + b[4]) - y) > tol
+            or abs(b[2] - z0) > tol or abs(b[5] - z0 - length) > tol):
+        return (f"stands at ({0.5 * (b[0] + b[3]):.2f}, {0.5 * (b[1] + b[4]):.2f}) from z {b[2]:.2f} to {b[5]:.2f}, "
+                f"the pin at ({x:.2f}, {y:.2f}) from z {z0:.2f} to {z0 + length:.2f}")
+    return None
 
 
 def _check_stl(folder, files, res):

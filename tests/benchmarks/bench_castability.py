@@ -1,125 +1,212 @@
-"""Castability benchmark: per built-in example and per public model (when
-../shared/models is there), the casts, cures, props, sprues, vents, the
-smallest cast (ml), elements narrower than min_feature, what the verifier
-says, and the time to slice and plan.
+"""Castability benchmark, before and after: per built-in example and per
+public model (when ../shared/models is there), the casts, cures, props,
+pins, sprues, the smallest cast (ml), casts below the minimum batch, what
+`stackmold verify DIR` says of the build folder, and the time of the whole
+`stackmold build` (slice, plan, parts, laser files, STEP, manual).
 
-    .venv/bin/python tests/benchmarks/bench_castability.py [--time-limit S] [NAME ...]
+    .venv/bin/python tests/benchmarks/bench_castability.py [--before REV] [--time-limit S] [NAME ...]
 
-(the public models come from ../shared/models beside the repository, or
-$STACKMOLD_MODELS)
+"before" is the repository at REV (default ff32c54, the main branch this
+work started from), taken with `git archive` into a temporary folder (no
+checkout: the worktree is not touched); "after" is this tree. Each case is
+built by both, one after the other, in fresh processes, so that a busy
+machine slows both alike. --side before|after builds one side only (what the
+parent runs in each child).
+
+(the public models come from shared/models beside the repository or its
+worktree folder, or $STACKMOLD_MODELS)
 
 Prints one table; asserts nothing.
 """
 
 import argparse
+import io
+import json
 import os
+import shutil
+import subprocess
 import sys
+import tempfile
 import time
+from contextlib import redirect_stderr, redirect_stdout
 
-sys.path.insert(0, os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..")))
-
-from StackMold import cli  # noqa: E402
-from StackMold.core import pipeline  # noqa: E402
-from StackMold.core.progress import NULL  # noqa: E402
-
+HERE = os.path.dirname(os.path.abspath(__file__))
+REPO = os.path.abspath(os.path.join(HERE, "..", ".."))
+BEFORE = "ff32c54"
 # the public models: ../shared/models beside the repository, or $STACKMOLD_MODELS
-MODELS = os.environ.get("STACKMOLD_MODELS") or os.path.abspath(
-    os.path.join(os.path.dirname(__file__), "..", "..", "..", "shared", "models"))
+def _models():
+    if os.environ.get("STACKMOLD_MODELS"):
+        return os.environ["STACKMOLD_MODELS"]
+    d = REPO
+    for _ in range(3):       # a worktree lies one folder deeper than the main checkout
+        d = os.path.dirname(d)
+        if os.path.isdir(os.path.join(d, "shared", "models")):
+            return os.path.join(d, "shared", "models")
+    return os.path.join(os.path.dirname(REPO), "shared", "models")
+
+
+MODELS = _models()
+PUBLIC = [("teapot 2 mat", ["teapot.stl:resin_white", "--repair", "--brush", "0:top:25:silicone_red:3"]),
+          ("featuretype top", ["featuretype.STEP:resin_white", "--brush", "0:top:30:silicone_blue"]),
+          ("20mm cube", ["20mm-xyz-cube.stl:resin_black"]),
+          ("suzanne", ["suzanne.ply:resin_black", "--repair"]),
+          ("bunny", ["bunny.ply:resin_black", "--repair"]),
+          ("multibody", ["multibody.stl:resin_black", "--repair"]),
+          ("soup", ["soup.stl:resin_black", "--repair"]),
+          ("busted", ["busted.STL:resin_black", "--repair"])]
 
 
 def cases():
+    """[(name, argv of `stackmold build` without --out, or a tube (wall, core))]."""
+    if "StackMold" not in sys.modules:
+        sys.path.append(REPO)       # the parent; a child has its own tree first
     from StackMold.core import examples
-    out = [(n, ["plan", "--example", n]) for n in examples.NAMES]
-    out.append(("tube 1.5 mm wall", "tube"))
-    out.append(("demo(figurine+led5)", ["plan", "--example", "figurine", "--component", "led5:0,0,44:0,0,1"]))
+    out = [(n, ["--example", n]) for n in examples.NAMES]
+    out.append(("demo(figurine+led5)", ["--example", "figurine", "--component", "led5:0,0,44:0,0,1"]))
+    out.append(("tube 1.5 mm wall", ("tube", 1.5, None)))
+    for wall in (0.5, 0.8):
+        out.append((f"tube {wall} mm wall, wax core", ("tube", wall, "beeswax")))
     if os.path.isdir(MODELS):
-        out.append(("teapot 2 mat", ["plan", os.path.join(MODELS, "teapot.stl") + ":resin_white", "--repair",
-                                     "--brush", "0:top:25:silicone_red:3"]))
-        out.append(("featuretype top", ["plan", os.path.join(MODELS, "featuretype.STEP") + ":resin_white",
-                                        "--brush", "0:top:30:silicone_blue"]))
+        for name, argv in PUBLIC:
+            f, _, rest = argv[0].partition(":")
+            if os.path.isfile(os.path.join(MODELS, f)):
+                out.append((name, [os.path.join(MODELS, f) + ":" + rest] + argv[1:]))
     return out
 
 
-def thin_elements(inst, width):
-    if width <= 0:
-        return 0
-    n = 0
-    for e in inst.elements():
-        a = e.polygon.area
-        if a <= 0:
-            continue
-        opened = e.polygon.buffer(-width / 2, join_style="mitre").buffer(width / 2, join_style="mitre")
-        if opened.intersection(e.polygon).area < 0.99 * a:
-            n += 1
-    return n
+def _cylinder(r, z0, z1, n=48):
+    import numpy as np
+    a = 2 * np.pi * np.arange(n) / n
+    V = [[r * np.cos(t), r * np.sin(t), z] for z in (z0, z1) for t in a] + [[0, 0, z0], [0, 0, z1]]
+    F = []
+    for i in range(n):
+        j = (i + 1) % n
+        F += [(i, j, n + j), (i, n + j, n + i), (2 * n, j, i), (2 * n + 1, n + i, n + j)]
+    return np.array(V, float), np.array(F)
 
 
-def _tube_layered(time_limit):
-    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "core"))
+def _tube_argv(wall, core, tmp):
+    sys.path.insert(0, os.path.join(REPO, "tests", "core"))
     import meshes
-    V, F = meshes.tube(10.0, 8.5, 0.0, 36.0)
-    opts = pipeline.Options(time_limit=time_limit)
-    models = pipeline.load_parts([pipeline.PartSpec((V, F), "resin_black", "tube")], opts)
-    return pipeline.make_instance(models, options=opts), opts
+    r = 10.0
+    path = os.path.join(tmp, "tube.stl")
+    meshes.write_stl(path, *meshes.tube(r, r - wall, 0.0, 36.0))
+    argv = [path + ":resin_black"]
+    if core:
+        cpath = os.path.join(tmp, "core.stl")
+        meshes.write_stl(cpath, *_cylinder(r - wall, 0.0, 36.0))
+        argv.append(cpath + ":" + core)
+    return argv
 
 
-def row(name, argv, time_limit):
-    t0 = time.perf_counter()
-    if argv == "tube":
-        layered, opts = _tube_layered(time_limit)
-    else:
-        args = cli.parser().parse_args(argv + ["--time-limit", str(time_limit)])
-        layered, opts = cli._layered(args, NULL)
-    t1 = time.perf_counter()
-    plan = pipeline.plan(layered.instance, opts, NULL)
-    t2 = time.perf_counter()
-    res = pipeline.verify(plan)
-    inst = plan.instance
-    spill = getattr(opts, "spillage", 0.15)
-    casts_ml = []
-    for s in plan.steps:
-        if s.get("op") == "cast":
-            emap = {e.id: e for e in inst.elements()}
-            ml = sum(emap[i].area * inst.sheet_thickness for i in s["elements"]) / 1000.0 * (1 + spill)
-            casts_ml.append(ml)
-    min_batch = getattr(opts, "min_batch_ml", 1.0)
-    extra = plan.extra or {}
-    return {
-        "case": name,
-        "layers": len(inst.layers),
-        "elements": sum(len(l.elements) for l in inst.layers),
-        "casts": plan.summary.get("casts"),
-        "cures": plan.summary.get("cures"),
-        "props": plan.count("insert_prop"),
-        "sprues": len(extra.get("sprues", []) or []),
-        "vents": len(extra.get("vents", []) or []),
-        "min_ml": round(min(casts_ml), 3) if casts_ml else 0,
-        "small": sum(1 for v in casts_ml if v < min_batch),
-        "thin": thin_elements(inst, getattr(opts, "min_feature", 1.0) if getattr(opts, "min_feature", 0) >= 1.0
-                              else 1.0),
-        "rules": plan.summary.get("rules"),
-        "verify": "ok" if res.ok else f"FAIL {res.op}",
-        "slice_s": round(t1 - t0, 2),
-        "plan_s": round(t2 - t1, 2),
-    }
+def build_row(name, argv, time_limit):
+    """Build one case with the StackMold on sys.path; the figures from its
+    build folder."""
+    from StackMold import cli
+    from StackMold.core import planfile, readback
+    tmp = tempfile.mkdtemp(prefix="bench_cast_")
+    try:
+        if isinstance(argv, tuple):
+            argv = _tube_argv(argv[1], argv[2], tmp)
+        out = os.path.join(tmp, "mold")
+        sink = io.StringIO()
+        t0 = time.perf_counter()
+        with redirect_stdout(sink), redirect_stderr(sink):
+            code = cli.main(["build"] + argv + ["--time-limit", str(time_limit), "--out", out])
+        build_s = time.perf_counter() - t0
+        if code != 0 or not os.path.isfile(os.path.join(out, "plan.json")):
+            last = [ln for ln in sink.getvalue().splitlines() if ln.strip()][-1:] or ["?"]
+            return {"case": name, "error": last[0][:120], "build_s": round(build_s, 1)}
+        plan = planfile.read(os.path.join(out, "plan.json"))
+        inst = plan.instance
+        emap = inst.element_map()
+        spill = 0.15
+        ml = [sum(emap[i].polygon.area for i in s["elements"]) * inst.sheet_thickness / 1000.0 * (1 + spill)
+              for s in plan.steps if s.get("op") == "cast"]
+        extra = dict(inst.extra or {}, **(plan.extra or {}))
+        with redirect_stdout(sink), redirect_stderr(sink):
+            vcode, _ = readback.verify_folder(out)
+        return {
+            "case": name, "layers": len(inst.layers), "casts": plan.summary.get("casts"),
+            "cures": plan.summary.get("cures"), "props": plan.count("insert_prop"),
+            "pins": len(extra.get("pins") or []), "sprues": len(extra.get("sprues") or []),
+            "min_ml": round(min(ml), 3) if ml else 0, "small": sum(1 for v in ml if v < 1.0),
+            "verify": "ok" if vcode == 0 else "FAIL", "build_s": round(build_s, 1)}
+    except Exception as exc:      # a benchmark reports, it does not stop
+        return {"case": name, "error": f"{type(exc).__name__}: {exc}"[:120]}
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _side(root, names, time_limit):
+    """Child: build each named case with the StackMold in `root`, one JSON line each."""
+    sys.path.insert(0, root)
+    for name, argv in cases():
+        if names and name not in names:
+            continue
+        print(json.dumps(build_row(name, argv, time_limit)), flush=True)
+
+
+def _before_tree(rev):
+    tmp = tempfile.mkdtemp(prefix="stackmold_before_")
+    arch = subprocess.run(["git", "-C", REPO, "archive", "--format=tar", rev], check=True, capture_output=True)
+    subprocess.run(["tar", "-x", "-C", tmp], input=arch.stdout, check=True)
+    return tmp
+
+
+def _child(root, name, time_limit):
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([root] + [p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p])
+    cmd = [sys.executable, os.path.abspath(__file__), "--side-root", root, "--time-limit", str(time_limit),
+           "--exact", name]
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=root)
+    rows = [json.loads(ln) for ln in r.stdout.splitlines() if ln.startswith("{")]
+    return rows[0] if rows else {"case": name, "error": (r.stderr.strip().splitlines() or ["no output"])[-1][:120]}
+
+
+COLS = ["casts", "cures", "props", "pins", "sprues", "min_ml", "small", "verify", "build_s"]
 
 
 def main():
     ap = argparse.ArgumentParser()
+    ap.add_argument("--before", default=BEFORE, help="git revision of 'before' (default %(default)s)")
+    ap.add_argument("--side", choices=("before", "after"), help="build one side only")
+    ap.add_argument("--side-root", help=argparse.SUPPRESS)
+    ap.add_argument("--exact", action="append", help=argparse.SUPPRESS)
     ap.add_argument("--time-limit", type=float, default=10.0)
     ap.add_argument("names", nargs="*")
     a = ap.parse_args()
-    cols = ["case", "layers", "elements", "casts", "cures", "props", "sprues", "vents", "min_ml", "small",
-            "thin", "rules", "verify", "slice_s", "plan_s"]
-    print(" | ".join(cols))
-    for name, argv in cases():
-        if a.names and not any(n in name for n in a.names):
-            continue
-        try:
-            r = row(name, argv, a.time_limit)
-            print(" | ".join(str(r[c]) for c in cols), flush=True)
-        except Exception as exc:   # a benchmark reports, it does not stop
-            print(f"{name} | error: {type(exc).__name__}: {exc}", flush=True)
+    if a.side_root:
+        _side(a.side_root, a.exact or [], a.time_limit)
+        return
+    chosen = [n for n, _ in cases() if not a.names or any(s in n for s in a.names)]
+    sides = [a.side] if a.side else ["before", "after"]
+    roots = {"after": REPO}
+    if "before" in sides:
+        roots["before"] = _before_tree(a.before)
+    try:
+        head = ["case"] + [f"{c} ({s[0]})" for c in COLS for s in sides]
+        if len(sides) == 2:
+            head.append("time a/b")
+        print("| " + " | ".join(head) + " |")
+        print("|" + "---|" * len(head))
+        for name in chosen:
+            rows = {s: _child(roots[s], name, a.time_limit) for s in sides}
+            cells = [name]
+            for c in COLS:
+                for s in sides:
+                    r = rows[s]
+                    cells.append(str(r.get(c, "")) if "error" not in r else ("error" if c == "casts" else ""))
+            if len(sides) == 2:
+                tb, ta = rows["before"].get("build_s"), rows["after"].get("build_s")
+                cells.append(f"{ta / tb:.2f}" if tb and ta else "")
+            print("| " + " | ".join(cells) + " |", flush=True)
+            for s in sides:
+                if "error" in rows[s]:
+                    print(f"  {name} ({s}): {rows[s]['error']}", flush=True)
+    finally:
+        if "before" in roots:
+            shutil.rmtree(roots["before"], ignore_errors=True)
 
 
 if __name__ == "__main__":

@@ -104,3 +104,20 @@ def test_small_casts_of_one_material_are_merged():
     assert len(merged) == 1 and merged[0].X == rel.full
     # nothing to do when every cast is a batch
     assert len(batches.merge_small_casts(rel, base, 0.3, 0.15)) == 4
+
+
+@pytest.mark.parametrize("wall,min_feature", [(0.5, 0.4), (0.8, 0.5)])
+def test_thin_wall_kept_at_a_finer_feature_size_is_one_cast(wall, min_feature):
+    """A laser that cuts the wall: its sections and the core's, each simplified
+    on its own, overhang each other by hundredths of a millimetre from layer
+    to layer; aligned, the wall and the core are one cast each, not a cast
+    per layer or two of a fraction of a millimetre."""
+    tube = meshes.tube(10.0, 10.0 - wall, 0.0, 36.0)
+    layered, plan = _build([PartSpec(tube, "resin_black", "tube"),
+                            PartSpec(_cylinder(10.0 - wall, 0.0, 36.0), "beeswax", "core")], min_feature=min_feature)
+    inst = plan.instance
+    assert {e.material for e in inst.elements()} == {"resin_black", "beeswax"}
+    assert plan.summary["casts"] == 2
+    assert all(ml >= 1.0 for _, ml in _casts_ml(plan))
+    assert not [e.id for e in inst.elements() if narrow(e.polygon, min_feature)]
+    assert pipeline.verify(plan).ok

@@ -106,7 +106,8 @@ def test_brush_selector_paints_the_same_faces_whatever_the_direction(tee_models)
     assert expected
     assert orient.resolve_brushes(tee_models, [brush])[0].faces == expected
     for d in [(0, 0, 1), (0, 1, 0), (0, -1, 1)]:
-        layered = pipeline.make_instance(tee_models, [brush], options=OPTS.with_(direction=d))
+        # brush geometry, not batches: the 2 mm band is far below a batch
+        layered = pipeline.make_instance(tee_models, [brush], options=OPTS.with_(direction=d, min_batch_ml=0))
         assert "silicone_red" in layered.instance.used_materials(), d
         note = next(w for w in layered.warnings if "normal:-x:10" in w)
         assert f"paints {len(expected)} triangles of part 'head_l'" in note, (d, note)

@@ -161,7 +161,8 @@ def test_unrepaired_and_unscaled_models_say_what_to_do():
 
 def test_cli_brush_selectors(capsys):
     f = str(MODELS / "teapot.stl")
-    rc = cli.main(["plan", f"{f}:resin_black", "--repair", "--time-limit", "2",
+    # brush selectors, not batches: the painted regions are below a batch (--min-batch 0)
+    rc = cli.main(["plan", f"{f}:resin_black", "--repair", "--time-limit", "2", "--min-batch", "0",
                    "--brush", "0:top:30:silicone_red", "--brush", "0:normal:+x:60:silicone_blue:1.5"])
     out, err = capsys.readouterr()
     assert rc == 0, err
@@ -176,7 +177,7 @@ def test_cli_brush_selectors(capsys):
     p = V[np.argmin(np.abs(V[:, 2] - (V[:, 2].min() + V[:, 2].max()) / 2))] - [0, 0, V[:, 2].min()]
     near = "near:" + ",".join(f"{c:.3f}" for c in p) + ":8"
     rc = cli.main(["plan", f"{f}:resin_black", "--repair", "--brush", f"0:{near}:resin_white:3:chord",
-                   "--brush", "0:z>20:silicone_red", "--time-limit", "2"])
+                   "--brush", "0:z>20:silicone_red", "--time-limit", "2", "--min-batch", "0"])
     out, err = capsys.readouterr()
     assert rc == 0, err
     assert "resin_white" in out

@@ -69,6 +69,25 @@ def insert_label(index):
     return f"I{index + 1:02d}"
 
 
+def _pin_number(pin_id):
+    digits = "".join(ch for ch in str(pin_id) if ch.isdigit())
+    return digits or _safe(pin_id).upper()
+
+
+def pin_part_id(pin_id):
+    """The steel pin of the plan's pin `pin_id` (castability rule 5)."""
+    return f"PIN_{_pin_number(pin_id)}"
+
+
+def bar_id(pin_id):
+    """The hold-down bar a pin hangs from, cut from sheet stock."""
+    return f"BAR_{_pin_number(pin_id)}"
+
+
+def bar_label(pin_id):
+    return f"BAR{_pin_number(pin_id)}"
+
+
 def _safe(text):
     return "".join(ch if ch.isalnum() or ch == "_" else "_" for ch in str(text))
 
@@ -79,6 +98,7 @@ KIND_NAMES = {
     "sheet": "sheet", "prop": "prop", "bracket": "bracket", "box_base": "box base",
     "box_wall": "box wall", "fixture": "fixture", "insert": "insert",
     "dissolvable": "dissolvable fill", "wedge": "wedge", "box_key": "box key post",
+    "pin": "steel pin", "bar": "hold-down bar",
 }
 
 
@@ -93,6 +113,10 @@ def part_name(part):
         return f"{kind} {part.extra.get('element', part.label)} (layer {part.layer})"
     if part.kind == "bracket":
         return f"bracket {part.label} (stack of {part.extra.get('stack_height')} sheets)"
+    if part.kind == "pin":
+        return f"steel pin {part.label} ({part.extra.get('diameter_mm', 0):g} x {part.extra.get('length_mm', 0):g} mm)"
+    if part.kind == "bar":
+        return f"hold-down bar {part.label} (for pin {part.extra.get('pin')})"
     if part.kind == "wedge":
         return f"wedge {part.label} (for bracket {part.extra.get('bracket')})"
     return f"{kind} {part.label}"

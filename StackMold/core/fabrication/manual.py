@@ -8,6 +8,7 @@ amounts to mix for casts, and a checklist. Then the cut list, the
 small-part catalog and the time estimate.
 """
 
+import math
 from .. import occupants as _occupants
 from html import escape
 
@@ -261,6 +262,7 @@ def _step_text(stack, st, mold, casts_by_step, fixtures_by_comp):
         checks = ["cast firm to the touch"]
     elif op in _occupants.OPS and _occupants.all_occupants(inst).get(s.get("id")) is not None:
         title, paras, checks = _occupant_text(s, inst)
+        paras, checks = paras + _bar_note(mold, s), checks + _bar_checks(mold, s)
     elif op in ("insert_component", "insert_fixture"):
         cid = s.get("id")
         fx = fixtures_by_comp.get(cid)
@@ -405,10 +407,36 @@ def _occupant_text(s, inst):
     return title, paras, checks
 
 
+def _bar_of(mold, s):
+    if s.get("op") != "insert_pin":
+        return None
+    return next((p for p in mold.by_kind("bar") if (p.extra or {}).get("pin") == s.get("id")), None)
+
+
+def _bar_note(mold, s):
+    """The hold-down bar of a pin: which part it is and how it stays put."""
+    bar = _bar_of(mold, s)
+    if bar is None:
+        return []
+    pin = next((p for p in mold.by_kind("pin") if (p.extra or {}).get("pin") == s.get("id")), None)
+    x = bar.extra
+    hold = max(50, int(math.ceil(float(x.get("hold_g", 0)) / 50.0)) * 50)
+    return [f"Lay hold-down bar <b>{_h(bar.label)}</b> ({_fmt(x.get('length_mm', 0), 0)} mm, cut with the sheets) "
+            f"on top of sheet {_h(L.sheet_label(bar.layer))}, its outer end on the frame of the sheet against the "
+            f"box wall, and push pin <b>{_h(pin.label if pin else s.get('id'))}</b> through its hole. Clamp the "
+            f"outer end to the frame or weigh it down with at least {hold} g: the loose pieces would lift "
+            f"{_fmt(x.get('uplift_g', 0), 1)} g."]
+
+
+def _bar_checks(mold, s):
+    bar = _bar_of(mold, s)
+    return [f"bar {bar.label} flat on the frame, held down"] if bar is not None else []
+
+
 def catalog_svg(mold, width=180.0, real_mm=False):
     """Contours and ids of the parts too small to carry a label, laid out
     in rows (mm), or '' when there are none."""
-    small = [p for p in mold.laser_parts() if p.small]
+    small = [p for p in mold.laser_parts() if p.small or p.kind == "bar"]
     pins = list(getattr(mold, "pins", []) or [])
     if not small and not pins:
         return ""

@@ -39,6 +39,7 @@ KIND_COLORS = {
     "sheet": "#c8a878", "prop": "#9aa0a8", "bracket": "#7a5a3a", "box_base": "#d9c9a3",
     "box_wall": "#d9c9a3", "fixture": "#3a9a4a", "insert": "#5a7ac0",
     "wedge": "#7a5a3a", "box_key": "#d9c9a3",
+    "pin": "#a0a4a8", "bar": "#c8a878",      # bright steel; the bar is sheet stock
 }
 LABEL_HEIGHTS = (5.0, 3.5, 2.5, 1.5)   # mm, tried largest first
 SMALL_TEXT = 1.8                       # mm, the second engraved line on sheets
@@ -1061,6 +1062,93 @@ class _Builder:
                 {"component": cid, "kind": fx.kind, "layers": list(fx.layers), "dims": dict(fx.dims),
                  "volume_mm3": S.volume(fx.shape)}))
 
+    # -- pins and hold-down bars (castability rule 5) -------------------
+    def _pin_parts(self, parts):
+        """Each pin of the plan as a steel cylinder at its place (bought:
+        in the catalog, not cut), and each hold-down bar a pin hangs from
+        as a laser part of sheet stock lying on the top sheet."""
+        inst, t = self.inst, self.t
+        n = len(inst.layers)
+        for pin in getattr(self, "pins", []) or []:
+            try:
+                a, b = int(pin["layers"][0]), int(pin["layers"][-1])
+                x, y = float(pin["xy"][0]), float(pin["xy"][1])
+                d, length = float(pin["diameter"]), float(pin["length"])
+            except (KeyError, IndexError, TypeError, ValueError):
+                self.warnings.append(f"pin {pin.get('id')!r} of the plan is malformed; it is not made")
+                continue
+            if not (0 <= a <= b < n):
+                self.warnings.append(f"pin {pin.get('id')} crosses layers {a}-{b} of {n}; it is not made")
+                continue
+            bar = pin.get("anchor") == "bar"
+            top = inst.layers[b].z1 + (t if bar else 0.0)    # through the bar, flush with its top
+            z0 = top - length
+            pid = L.pin_part_id(pin["id"])
+            parts.append(MoldPart(
+                pid, "pin", str(pin["id"]), a, None, KIND_COLORS["pin"],
+                Deferred("cylinder_solid", (x, y, z0), (0.0, 0.0, 1.0), 0.5 * d, length), None,
+                {"pin": pin["id"], "diameter_mm": d, "length_mm": length, "xy": [x, y], "z0": z0,
+                 "anchor": pin.get("anchor"), "layers": [a, b]}))
+            if bar:
+                part = self._bar_part(pin, b, x, y, d)
+                if part is not None:
+                    parts.append(part)
+
+    def _bar_part(self, pin, k, x, y, d):
+        from shapely import wkt as _wkt
+        t, inst = self.t, self.inst
+        try:
+            strip = _wkt.loads(pin["bar"])
+        except Exception:
+            self.warnings.append(f"pin {pin['id']}: its hold-down bar in the plan cannot be read; it is not cut")
+            return None
+        strip = _largest(shapely.set_precision(strip.intersection(self.R), 1e-6))
+        hole = (x, y, 0.5 * d)
+        geom = strip.difference(Point(x, y).buffer(0.5 * d, 16))
+        try:
+            face = FlatFace.of(strip, [hole])
+        except ValueError:
+            self.warnings.append(f"pin {pin['id']}: its hole lies outside its hold-down bar; the bar is not cut")
+            return None
+        # it rests on the frame of the top sheet (a held piece, outside every
+        # cavity) and is clamped or weighted there against what floats
+        frame = unary_union([g for g in _polys(self.R.difference(self.cav[k]))
+                             if g.distance(self.R.exterior) <= 1e-6])
+        rest = strip.intersection(frame).area if not frame.is_empty else 0.0
+        from .. import occupants as _occ
+        width = _occ.BAR_WIDTH
+        if rest < width * width - 1e-6:
+            self.warnings.append(f"hold-down bar {L.bar_label(pin['id'])} rests on only {rest:.0f} mm2 of the top "
+                                 f"sheet's frame: clamp it with care")
+        lift = self._uplift(pin, x, y)
+        own = geom.area * t / 1000.0 * _threshold(self.o, "sheet_density")
+        hold_g = max(0.0, 2.0 * lift - own)
+        label = L.bar_label(pin["id"])
+        free = geom.difference(Point(x, y).buffer(0.5 * d + 1.5, 16))
+        strokes, lbox = place_label(free, label)
+        z = inst.layers[k].z1
+        return MoldPart(
+            L.bar_id(pin["id"]), "bar", label, k, None, KIND_COLORS["bar"],
+            Deferred("prism", face, z, t), Profile(geom, face, list(strokes or []), [], t),
+            {"pin": pin["id"], "small": strokes is None, "engraved_face": "top" if strokes else None,
+             "rests_mm2": round(rest, 1), "hold_g": round(hold_g), "uplift_g": round(lift, 1),
+             "length_mm": round(max(strip.bounds[2] - strip.bounds[0], strip.bounds[3] - strip.bounds[1]), 1)})
+
+    def _uplift(self, pin, x, y):
+        """Grams the loose pieces the pin holds would lift in the densest
+        liquid of the plan (buoyancy less their weight)."""
+        t, inst = self.t, self.inst
+        dens = max((float(getattr(m, "density_g_per_ml", 1.0) or 1.0) for m in inst.materials.values()),
+                   default=1.0)
+        sheet = _threshold(self.o, "sheet_density")
+        pt = Point(x, y)
+        vol = 0.0
+        for k in range(int(pin["layers"][0]), int(pin["layers"][-1]) + 1):
+            for g in _polys(self.R.difference(self.cav[k])):
+                if g.contains(pt) and g.distance(self.R.exterior) > 1e-6:
+                    vol += g.area * t / 1000.0
+        return max(0.0, vol * (dens - sheet))
+
     # -- cast summaries ------------------------------------------------
     def _casts(self):
         out = []
@@ -1107,6 +1195,7 @@ class _Builder:
         self._brackets(parts)
         self._box(parts)
         self._fixture_parts(parts)
+        self._pin_parts(parts)
         ids = [x.id for x in parts]
         if len(set(ids)) != len(ids):
             dup = sorted({i for i in ids if ids.count(i) > 1})

@@ -195,6 +195,11 @@ def part_records(mold, stock_sheets):
             face = (p.extra or {}).get("engraved_face")
             if face:
                 rec["engraved_face"] = face
+        if p.kind in ("pin", "bar"):
+            rec["pin"] = p.extra.get("pin")      # the plan's pin it is, for the read-back
+        if p.kind == "pin":
+            rec.update({"diameter_mm": p.extra["diameter_mm"], "length_mm": p.extra["length_mm"],
+                        "xy": list(p.extra["xy"]), "z0": p.extra["z0"]})
         out.append(rec)
     return out
 
