@@ -204,6 +204,8 @@ def merge_small_casts(rel, phases, min_batch_ml, spillage=0.15, deadline=None, b
             others = sorted((i for i, p in enumerate(best) if i != j and p.material == pj.material),
                             key=lambda i: abs(i - j))
             for i in others:
+                if deadline is not None and time.perf_counter() > deadline:
+                    return best
                 seq = [(p.material, p.X) for p in best]
                 # j's elements go with cast i; everything before the first
                 # of the two is as it was

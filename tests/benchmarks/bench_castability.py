@@ -4,14 +4,14 @@ pins, sprues, the smallest cast (ml), casts below the minimum batch, what
 `stackmold verify DIR` says of the build folder, and the time of the whole
 `stackmold build` (slice, plan, parts, laser files, STEP, manual).
 
-    .venv/bin/python tests/benchmarks/bench_castability.py [--before REV] [--time-limit S] [NAME ...]
+    .venv/bin/python tests/benchmarks/bench_castability.py [--before REV] [--repeat N] [--time-limit S] [NAME ...]
 
 "before" is the repository at REV (default ff32c54, the main branch this
 work started from), taken with `git archive` into a temporary folder (no
 checkout: the worktree is not touched); "after" is this tree. Each case is
 built by both, one after the other, in fresh processes, so that a busy
-machine slows both alike. --side before|after builds one side only (what the
-parent runs in each child).
+machine slows both alike (--repeat N: N builds per side, alternating, the
+fastest counts). --side before|after builds one side only.
 
 (the public models come from shared/models beside the repository or its
 worktree folder, or $STACKMOLD_MODELS)
@@ -49,9 +49,10 @@ MODELS = _models()
 PUBLIC = [("teapot 2 mat", ["teapot.stl:resin_white", "--repair", "--brush", "0:top:25:silicone_red:3"]),
           ("featuretype top", ["featuretype.STEP:resin_white", "--brush", "0:top:30:silicone_blue"]),
           ("20mm cube", ["20mm-xyz-cube.stl:resin_black"]),
-          ("suzanne", ["suzanne.ply:resin_black", "--repair"]),
-          ("bunny", ["bunny.ply:resin_black", "--repair"]),
-          ("multibody", ["multibody.stl:resin_black", "--repair"]),
+          # mesh files carry no units: these are scaled to about 100 mm
+          ("suzanne x40", ["suzanne.ply:resin_black", "--repair", "--scale", "40"]),
+          ("bunny x800", ["bunny.ply:resin_black", "--repair", "--scale", "800"]),
+          ("multibody x300", ["multibody.stl:resin_black", "--repair", "--scale", "300"]),
           ("soup", ["soup.stl:resin_black", "--repair"]),
           ("busted", ["busted.STL:resin_black", "--repair"])]
 
@@ -62,10 +63,13 @@ def cases():
         sys.path.append(REPO)       # the parent; a child has its own tree first
     from StackMold.core import examples
     out = [(n, ["--example", n]) for n in examples.NAMES]
-    out.append(("demo(figurine+led5)", ["--example", "figurine", "--component", "led5:0,0,44:0,0,1"]))
-    out.append(("tube 1.5 mm wall", ("tube", 1.5, None)))
+    out.append(("demo (figurine, LED, insert)", ["demo"]))      # `stackmold demo`: the README's demo
+    out.append(("tube 1.5 mm wall", ("tube", 1.5, None, ())))
     for wall in (0.5, 0.8):
-        out.append((f"tube {wall} mm wall, wax core", ("tube", wall, "beeswax")))
+        out.append((f"tube {wall} mm wall, wax core", ("tube", wall, "beeswax", ())))
+    # a laser that cuts the wall
+    out.append(("tube 0.5 mm wall, wax core, min_feature 0.4", ("tube", 0.5, "beeswax", ("--min-feature", "0.4"))))
+    out.append(("tube 0.8 mm wall, wax core, min_feature 0.5", ("tube", 0.8, "beeswax", ("--min-feature", "0.5"))))
     if os.path.isdir(MODELS):
         for name, argv in PUBLIC:
             f, _, rest = argv[0].partition(":")
@@ -107,12 +111,13 @@ def build_row(name, argv, time_limit):
     tmp = tempfile.mkdtemp(prefix="bench_cast_")
     try:
         if isinstance(argv, tuple):
-            argv = _tube_argv(argv[1], argv[2], tmp)
+            argv = _tube_argv(argv[1], argv[2], tmp) + list(argv[3])
         out = os.path.join(tmp, "mold")
         sink = io.StringIO()
         t0 = time.perf_counter()
         with redirect_stdout(sink), redirect_stderr(sink):
-            code = cli.main(["build"] + argv + ["--time-limit", str(time_limit), "--out", out])
+            cmd = argv if argv[:1] == ["demo"] else ["build"] + argv
+            code = cli.main(cmd + ["--time-limit", str(time_limit), "--out", out])
         build_s = time.perf_counter() - t0
         if code != 0 or not os.path.isfile(os.path.join(out, "plan.json")):
             last = [ln for ln in sink.getvalue().splitlines() if ln.strip()][-1:] or ["?"]
@@ -174,6 +179,7 @@ def main():
     ap.add_argument("--side-root", help=argparse.SUPPRESS)
     ap.add_argument("--exact", action="append", help=argparse.SUPPRESS)
     ap.add_argument("--time-limit", type=float, default=10.0)
+    ap.add_argument("--repeat", type=int, default=1, help="builds per side and case, the fastest counts")
     ap.add_argument("names", nargs="*")
     a = ap.parse_args()
     if a.side_root:
@@ -191,7 +197,12 @@ def main():
         print("| " + " | ".join(head) + " |")
         print("|" + "---|" * len(head))
         for name in chosen:
-            rows = {s: _child(roots[s], name, a.time_limit) for s in sides}
+            rows = {}
+            for _ in range(max(1, a.repeat)):
+                for s in sides:      # alternating, so that the load of the machine falls on both
+                    r = _child(roots[s], name, a.time_limit)
+                    if s not in rows or ("build_s" in r and r.get("build_s", 1e9) < rows[s].get("build_s", 1e9)):
+                        rows[s] = r
             cells = [name]
             for c in COLS:
                 for s in sides:

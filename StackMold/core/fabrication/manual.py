@@ -434,8 +434,9 @@ def _bar_checks(mold, s):
 
 
 def catalog_svg(mold, width=180.0, real_mm=False):
-    """Contours and ids of the parts too small to carry a label, laid out
-    in rows (mm), or '' when there are none."""
+    """Contours and ids of the parts too small to carry a label, the
+    hold-down bars (kept with the pins they hold) and the bought steel
+    pins, laid out in rows (mm), or '' when there are none."""
     small = [p for p in mold.laser_parts() if p.small or p.kind == "bar"]
     pins = list(getattr(mold, "pins", []) or [])
     if not small and not pins:
