@@ -490,8 +490,6 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     warnings += _vanished_parts(placed, sections, before_reg, all_regions, options)
     all_regions = _align(all_regions, options, changed)
     all_regions, absorbed = _small_regions(all_regions, placed, sections, t, options, changed)
-    if absorbed:
-        warnings.append(batches.absorbed_warning(absorbed, options.min_batch_ml))
     objects = [_union([g for _, g in regs]) for regs in all_regions]
     if change is not None and all(o.is_empty for o in objects):
         raise ParameterError(f"every section of the model is narrower than min_feature {options.min_feature:g} mm: "
@@ -613,6 +611,7 @@ def make_instance(models, brushes=(), components=(), options=None, progress=NULL
     if absorbed:
         # rule 1's minimum batch: what changed material, in the trimmed layers
         inst.extra["small_regions"] = [dict(a, layers=[a["layers"][0] - k0, a["layers"][1] - k0]) for a in absorbed]
+        warnings.append(batches.absorbed_warning(inst.extra["small_regions"], options.min_batch_ml))
     if reg is not None:
         inst.extra["regularisation"] = dict(reg, at=list(reg["at"]) if reg["at"] else None,
                                             min_feature=float(options.min_feature))
