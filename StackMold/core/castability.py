@@ -146,14 +146,21 @@ def regularise_layer(regions, width, eps_area, grid=None, record=None):
         return [p for p in _polys(geom) if p.area > eps_area]
 
     cav = _union([g for _, g in regions])
-    reg = closing(opening(cav, width), width)
+    opened = opening(cav, width)
+    reg = closing(opened, width)
     # a sheet island smaller than (2 min_feature)^2 is too small to cut, place
     # or pin (it would float up in a dense cast): the object fills it
     tiny = [Polygon(r) for p in _polys(reg) for r in p.interiors if Polygon(r).area < (2.0 * width) ** 2]
     if tiny:
         reg = _union([reg] + tiny)
-    removed = significant(cav.difference(reg))
-    added = significant(reg.difference(cav))
+    # opened lies in cav and in reg: when the opening and the closing moved
+    # less area than a significant piece holds, neither difference has one
+    # (most layers: nothing narrow), and the two overlays are skipped
+    if cav.area - opened.area <= eps_area and reg.area - opened.area <= eps_area:
+        removed, added = [], []
+    else:
+        removed = significant(cav.difference(reg))
+        added = significant(reg.difference(cav))
     regs = {m: _mp(g) for m, g in regions}
     changed = []
     if removed:
@@ -170,7 +177,8 @@ def regularise_layer(regions, width, eps_area, grid=None, record=None):
             g = regs[m]
             if g.is_empty:
                 continue
-            slivers = significant(g.difference(opening(g, width)))
+            og = opening(g, width)
+            slivers = significant(g.difference(og)) if g.area - og.area > eps_area else []
             for piece in slivers:
                 grown = piece.buffer(1e-6)
                 best, shared = None, 1e-6

@@ -54,6 +54,9 @@ class Evaluation:
     stack_height_mm: float = None
     max_deviation_mm: float = None
     mean_deviation_mm: float = None
+    sampled_deviation_mm: float = None   # max over DEVIATION_SAMPLES points: what the ranking compares
+    problems: int = None          # castability rules the plan breaks (None: not checked, see `exact`)
+    exact: bool = False           # figures of the full evaluation: castability checked, deviation on every sample
     dissolvable_ml: float = None
     lower_bound: int = None
     proven: bool = False
@@ -71,8 +74,8 @@ class Evaluation:
     def to_json(self):
         d = asdict(self)
         d["direction"] = [round(x, 6) for x in self.direction]
-        for k in ("stack_height_mm", "max_deviation_mm", "mean_deviation_mm", "dissolvable_ml",
-                  "laser_minutes", "cure_hours", "total_hours", "seconds"):
+        for k in ("stack_height_mm", "max_deviation_mm", "mean_deviation_mm", "sampled_deviation_mm",
+                  "dissolvable_ml", "laser_minutes", "cure_hours", "total_hours", "seconds"):
             if d[k] is not None:
                 d[k] = round(d[k], 4)
         d["sources"] = list(self.sources)
@@ -199,6 +202,16 @@ def candidates(models, sphere=0, given=None):
 DEVIATION_SAMPLES = 2000      # surface points per candidate; the chosen one is measured on all of them
 
 
+def _samples(layered, samples):
+    """Surface points for the deviation: `samples` of them drawn with a
+    fixed seed (the same ones for every candidate), or all (0)."""
+    from . import preview
+    P = preview.surface_samples(layered)
+    if samples and len(P) > samples:
+        P = P[np.random.default_rng(0).choice(len(P), samples, replace=False)]
+    return P
+
+
 def _figures(ev, layered, plan_, samples=DEVIATION_SAMPLES):
     from . import preview
     inst = plan_.instance
@@ -222,17 +235,45 @@ def _figures(ev, layered, plan_, samples=DEVIATION_SAMPLES):
     handling = sum(HANDLING_MINUTES.get(st["op"], 0.0) for st in plan_.steps)
     ev.cure_hours = cure_min / 60.0
     ev.total_hours = (cure_min + handling + ev.laser_minutes) / 60.0
-    P = preview.surface_samples(layered)
-    if samples and len(P) > samples:
-        P = P[np.random.default_rng(0).choice(len(P), samples, replace=False)]
-    dv = preview.deviation(layered, points=P)
+    dv = preview.deviation(layered, points=_samples(layered, samples))
     ev.max_deviation_mm, ev.mean_deviation_mm = dv.max_mm, dv.mean_mm
+    ev.sampled_deviation_mm = dv.max_mm
+
+
+def _castability(ev, plan_, opts):
+    """The castability rules on a plan made without them (the planner's own
+    annotate step, on the same steps): sprues, vents and what is broken."""
+    from . import castability
+    th = castability.thresholds({k: getattr(opts, k) for k in castability.THRESHOLDS})
+    problems = castability.annotate(plan_, th, vent_diameter=opts.vent_diameter, spillage=opts.spillage)
+    ev.problems = len(problems)
+    if problems:
+        ev.proven = False     # as the planner says: a mold-model/1 fallback, not the proven optimum
+    return problems
+
+
+def _exactly(ev, layered, plan_, opts, annotated):
+    """The full figures of a candidate that may be the best: castability
+    checked and the deviation measured on every surface sample. The ranking
+    keeps comparing the sampled deviation, so it does not change."""
+    from . import preview
+    if not annotated:
+        _castability(ev, plan_, opts)
+    dv = preview.deviation(layered, points=_samples(layered, 0))
+    ev.max_deviation_mm, ev.mean_deviation_mm = dv.max_mm, dv.mean_mm
+    ev.exact = True
 
 
 def evaluate(models, brushes, components, options, direction, thickness, sources=(), best_casts=None,
-             time_limit=None, samples=DEVIATION_SAMPLES):
+             time_limit=None, samples=DEVIATION_SAMPLES, screen=False, best_key=None, prefer="balanced"):
     """One candidate: slice, bound, and plan unless its bound is above
-    `best_casts` (a shared value, or an int, or None)."""
+    `best_casts` (a shared value, or an int, or None).
+
+    `screen`: plan without the castability annotation (sprues, vents: the
+    same steps, so the same casts, cures and times) for ranking; `best_key`
+    (a shared best rank key, see _BestKey) then says whether this candidate
+    is the best so far, and only then is it evaluated fully (_exactly).
+    Without `best_key` a screened candidate is left screened."""
     from . import pipeline, planner
     from .relations import Relations
     t0 = time.perf_counter()
@@ -245,15 +286,23 @@ def evaluate(models, brushes, components, options, direction, thickness, sources
         inst = layered.instance
         ev.sheets = len(inst.layers)
         ev.stack_height_mm = ev.sheets * inst.sheet_thickness
-        rel = Relations(inst)
-        ev.lower_bound = planner.Search(rel, time.perf_counter() + opts.time_limit).lower_bound(0)
         best = _read(best_casts)
+        if best is not None:
+            # the bound alone first (the planner computes it again): no plan when it cannot win
+            rel = Relations(inst)
+            ev.lower_bound = planner.Search(rel, time.perf_counter() + opts.time_limit).lower_bound(0)
         if best is not None and ev.lower_bound > best:
             ev.pruned = True
         else:
-            plan_ = pipeline.plan(inst, opts)
+            plan_ = planner.plan(inst, time_limit=opts.time_limit, seed=opts.seed,
+                                 castability={k: getattr(opts, k) for k in pipeline.THRESHOLDS},
+                                 vent_diameter=opts.vent_diameter, spillage=opts.spillage, annotate=not screen)
+            if not screen:
+                ev.problems = len(plan_.summary.get("castability_problems", ()))
             _figures(ev, layered, plan_, samples)
             _lower(best_casts, ev.casts)
+            if best_key is not None and best_key.offer(rank_key(ev, prefer)):
+                _exactly(ev, layered, plan_, opts, annotated=not screen)
     except StackMoldError as exc:
         ev.error = str(exc)
     except Exception as exc:      # one direction's fault must not end the search: it is listed with its cause
@@ -288,6 +337,30 @@ class _LocalBest:
         return contextlib.nullcontext()
 
 
+class _BestKey:
+    """The best rank key found so far, shared by the pool's workers (an
+    mp.Array of three doubles, or a plain list in one process)."""
+    def __init__(self, ctx=None):
+        inf = float("inf")
+        self.key = ctx.Array("d", [inf, inf, inf]) if ctx is not None else [inf, inf, inf]
+
+    def offer(self, key):
+        """True when `key` (a planned candidate's rank_key) is at least as
+        good as every one offered before; it becomes the best."""
+        k = tuple(float(x) for x in key[1:])
+        lock = self.key.get_lock() if hasattr(self.key, "get_lock") else None
+        if lock is None:
+            return self._offer(k)
+        with lock:
+            return self._offer(k)
+
+    def _offer(self, k):
+        if k <= tuple(self.key[:]):
+            self.key[:] = list(k)
+            return True
+        return False
+
+
 # What every candidate shares. Spawned workers (see advise) get the parts
 # once, in their initializer, as plain data: meshes as arrays, B-reps as BREP text.
 _JOB = {}
@@ -297,7 +370,7 @@ def _work(item):
     i, direction, thickness, sources = item
     j = _JOB
     return i, evaluate(j["models"], j["brushes"], j["components"], j["options"], direction, thickness, sources,
-                       j["best"], j["time_limit"])
+                       j["best"], j["time_limit"], screen=j["screen"], best_key=j["best_key"], prefer=j["prefer"])
 
 
 def _portable(models):
@@ -311,12 +384,12 @@ def _portable(models):
     return out
 
 
-def _init(best, models, job):
+def _init(best, best_key, models, job):
     for m in models:
         if m.kind != "mesh" and isinstance(m.shape, str):
             from .occ import shapes
             m.shape = shapes.from_brep_text(m.shape)
-    _JOB.update(job, models=models, best=best)
+    _JOB.update(job, models=models, best=best, best_key=best_key)
 
 
 def rank_key(ev, prefer="balanced"):
@@ -324,7 +397,9 @@ def rank_key(ev, prefer="balanced"):
     if not ev.planned:
         # unplanned last: pruned ones by their bound, failed ones at the very end
         return (1 if ev.pruned else 2, ev.lower_bound if ev.lower_bound is not None else 1 << 30, 0.0, 0.0)
-    return (0, ev.casts, ev.cures, ev.total_hours + w * (ev.max_deviation_mm or 0.0))
+    # the sampled deviation, the same for every candidate (the best's exact one is measured on all samples)
+    dev = ev.sampled_deviation_mm if ev.sampled_deviation_mm is not None else ev.max_deviation_mm
+    return (0, ev.casts, ev.cures, ev.total_hours + w * (dev or 0.0))
 
 
 def pareto(evals):
@@ -345,12 +420,16 @@ def resolve_brushes(models, brushes):
 
 
 def advise(models, brushes=(), components=(), options=None, thicknesses=None, sphere=0, jobs=None,
-           prefer="balanced", time_limit=None, prune=True, given=None, progress=NULL):
+           prefer="balanced", time_limit=None, prune=True, given=None, progress=NULL, screen=True):
     """-> Advice: every candidate direction x thickness, ranked.
 
     `time_limit`: the planner's per candidate (default: the options' own,
     at most 2 s); `prune=False` plans every candidate (the exhaustive
-    reference the pruning is measured against)."""
+    reference the pruning is measured against). `screen`: rank on plans
+    without the castability annotation (the same casts, cures and times)
+    and evaluate fully only each candidate that is the best so far when it
+    is done, so the best's figures are exact; `screen=False` evaluates
+    every candidate fully (the reference the screening is measured against)."""
     from .pipeline import Options
     if prefer not in PREFER_WEIGHT_H_PER_MM:
         raise ParameterError(f"--prefer '{prefer}' is not one of {', '.join(PREFER_WEIGHT_H_PER_MM)}",
@@ -368,7 +447,8 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
     t0 = time.perf_counter()
     progress.stage("orienting", total=len(items))
     results = [None] * len(items)
-    job = dict(brushes=brushes, components=list(components), options=options, time_limit=tl)
+    job = dict(brushes=brushes, components=list(components), options=options, time_limit=tl, screen=bool(screen),
+               prefer=prefer)
     _JOB.update(job, models=models)
     if jobs > 1:
         # fork is quick and safe while OCCT is not loaded (mesh parts); with
@@ -377,7 +457,8 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
         forkable = "fork" in mp.get_all_start_methods() and not any(m.startswith("OCP") for m in sys.modules)
         ctx = mp.get_context("fork" if forkable else "spawn")
         best = ctx.Value("i", -1) if prune else None
-        pool = ctx.Pool(jobs, initializer=_init, initargs=(best, models if forkable else _portable(models), job))
+        pool = ctx.Pool(jobs, initializer=_init,
+                        initargs=(best, _BestKey(ctx), models if forkable else _portable(models), job))
         try:
             for n, (i, ev) in enumerate(pool.imap_unordered(_work, items), 1):
                 results[i] = ev
@@ -391,18 +472,20 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
             pool.join()
     else:
         _JOB["best"] = _LocalBest() if prune else None
+        _JOB["best_key"] = _BestKey()
         for n, item in enumerate(items, 1):
             i, ev = _work(item)
             results[i] = ev
             if progress.report(n, _label(ev)) is False:
                 raise Cancelled()
     ranked = sorted(results, key=lambda e: rank_key(e, prefer))
-    if ranked and ranked[0].planned:
-        # the chosen candidate's deviation on every surface sample, not a subset
+    if ranked and ranked[0].planned and not ranked[0].exact:
+        # not evaluated fully in the pool (it was not the best when done: a
+        # tie): its full evaluation now, with the same sampled deviation
         top = ranked[0]
         exact = evaluate(models, brushes, list(components), options, top.direction, top.thickness, top.sources,
-                         None, tl, samples=0)
-        if exact.planned and exact.casts == top.casts:
+                         None, tl, best_key=_BestKey(), prefer=prefer)
+        if exact.planned and exact.casts == top.casts and exact.exact:
             exact.seconds += top.seconds
             ranked[0] = exact
     adv = Advice(ranked, prefer, time.perf_counter() - t0, jobs, sum(1 for e in ranked if e.pruned))

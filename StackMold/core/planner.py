@@ -955,7 +955,7 @@ def _write_reserve(rel, T):
 
 
 def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability=None,
-         vent_diameter=3.0, spillage=0.15):
+         vent_diameter=3.0, spillage=0.15, annotate=True):
     """-> model.Plan: the fewest-cast buildup found within `time_limit`
     seconds (proven minimal when summary.optimal), never "no plan".
     The clock starts here: building the relations, the search and writing
@@ -1063,7 +1063,8 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
     out = compat.with_seals(Plan(instance, steps, summary))
     summary = out.summary
     # mold-model/2: sprues, vents, thresholds and small casts on the plan
-    if _castability.annotate(out, th, vent_diameter=vent_diameter, spillage=spillage):
+    # (annotate=False: the same steps without sprues and vents, for ranking many candidates)
+    if annotate and _castability.annotate(out, th, vent_diameter=vent_diameter, spillage=spillage):
         # no plan keeps every castability rule: this one is a mold-model/1 fallback
         summary["optimal"] = False
         summary["note"] = (summary.get("note", "") + "; " if summary.get("note") else "") + \
