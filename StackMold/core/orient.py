@@ -21,6 +21,7 @@ Plain Python (no FreeCAD); OCP only through the layering of B-rep parts."""
 import math
 import multiprocessing as mp
 import os
+import pickle
 import time
 from dataclasses import dataclass, field, asdict, replace
 
@@ -265,15 +266,16 @@ def _exactly(ev, layered, plan_, opts, annotated):
 
 
 def evaluate(models, brushes, components, options, direction, thickness, sources=(), best_casts=None,
-             time_limit=None, samples=DEVIATION_SAMPLES, screen=False, best_key=None, prefer="balanced"):
+             time_limit=None, samples=DEVIATION_SAMPLES, screen=False, best_key=None, prefer="balanced", keep=None):
     """One candidate: slice, bound, and plan unless its bound is above
     `best_casts` (a shared value, or an int, or None).
 
     `screen`: plan without the castability annotation (sprues, vents: the
     same steps, so the same casts, cures and times) for ranking; `best_key`
     (a shared best rank key, see _BestKey) then says whether this candidate
-    is the best so far, and only then is it evaluated fully (_exactly).
-    Without `best_key` a screened candidate is left screened."""
+    is the best so far, and only then is it evaluated fully (_exactly), or,
+    given a list `keep`, its (layered, plan, options) are put there for the
+    caller to finish. Without `best_key` a screened candidate is left screened."""
     from . import pipeline, planner
     from .relations import Relations
     t0 = time.perf_counter()
@@ -302,7 +304,10 @@ def evaluate(models, brushes, components, options, direction, thickness, sources
             _figures(ev, layered, plan_, samples)
             _lower(best_casts, ev.casts)
             if best_key is not None and best_key.offer(rank_key(ev, prefer)):
-                _exactly(ev, layered, plan_, opts, annotated=not screen)
+                if keep is not None:
+                    keep.append((layered, plan_, opts))
+                else:
+                    _exactly(ev, layered, plan_, opts, annotated=not screen)
     except StackMoldError as exc:
         ev.error = str(exc)
     except Exception as exc:      # one direction's fault must not end the search: it is listed with its cause
@@ -367,10 +372,62 @@ _JOB = {}
 
 
 def _work(item):
+    """-> (index, Evaluation, what the best so far needs to be finished: its
+    (layered, plan, options), pickled in a worker, or None)."""
     i, direction, thickness, sources = item
     j = _JOB
-    return i, evaluate(j["models"], j["brushes"], j["components"], j["options"], direction, thickness, sources,
-                       j["best"], j["time_limit"], screen=j["screen"], best_key=j["best_key"], prefer=j["prefer"])
+    keep = []
+    ev = evaluate(j["models"], j["brushes"], j["components"], j["options"], direction, thickness, sources,
+                  j["best"], j["time_limit"], screen=j["screen"], best_key=j["best_key"], prefer=j["prefer"],
+                  keep=keep)
+    if not keep:
+        return i, ev, None
+    if not j.get("worker"):
+        return i, ev, keep[0]
+    try:
+        return i, ev, pickle.dumps(keep[0], protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception:
+        # B-rep parts (OCCT shapes) do not pickle: this worker finishes it now
+        _exactly(ev, *keep[0], annotated=not j["screen"])
+        return i, ev, None
+
+
+# The best candidate's full evaluation, in parts the pool runs side by side:
+# the castability rules on its plan, and its deviation on every surface
+# sample in FINISH_SPLIT shares (the largest of the shares' maxima is the max).
+FINISH_SPLIT = 2
+
+
+def _finish_part(task):
+    what, kept, share = task
+    layered, plan_, opts = pickle.loads(kept) if isinstance(kept, bytes) else kept
+    if what == "castability":
+        ev = Evaluation((0.0, 0.0, 1.0), 0.0)
+        _castability(ev, plan_, opts)
+        return what, ev.problems
+    from . import preview
+    P = _samples(layered, 0)[share::FINISH_SPLIT]
+    if len(P) == 0:
+        return what, (0.0, 0.0, 0)
+    dv = preview.deviation(layered, points=P)
+    return what, (dv.max_mm, dv.mean_mm, len(P))
+
+
+def _finish(ev, kept, screen, run=map):
+    """The best candidate evaluated fully from what its worker kept (`run`:
+    the pool's map, or the built-in one)."""
+    tasks = ([("castability", kept, 0)] if screen else []) + [("deviation", kept, k) for k in range(FINISH_SPLIT)]
+    worst, total, n = 0.0, 0.0, 0
+    for what, out in run(_finish_part, tasks):
+        if what == "castability":
+            ev.problems = out
+            if out:
+                ev.proven = False
+        else:
+            worst, total, n = max(worst, out[0]), total + out[1] * out[2], n + out[2]
+    if n:
+        ev.max_deviation_mm, ev.mean_deviation_mm = worst, total / n
+    ev.exact = True
 
 
 def _portable(models):
@@ -389,7 +446,7 @@ def _init(best, best_key, models, job):
         if m.kind != "mesh" and isinstance(m.shape, str):
             from .occ import shapes
             m.shape = shapes.from_brep_text(m.shape)
-    _JOB.update(job, models=models, best=best, best_key=best_key)
+    _JOB.update(job, models=models, best=best, best_key=best_key, worker=True)
 
 
 def rank_key(ev, prefer="balanced"):
@@ -449,7 +506,24 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
     results = [None] * len(items)
     job = dict(brushes=brushes, components=list(components), options=options, time_limit=tl, screen=bool(screen),
                prefer=prefer)
-    _JOB.update(job, models=models)
+    _JOB.update(job, models=models, worker=False)
+    kept = {}                 # index -> what its worker kept, for each candidate that was the best so far
+
+    def take(i, ev, k):
+        results[i] = ev
+        if k is not None:
+            kept[i] = k
+            # only the best so far (and ties) can be ranked first: let the rest go
+            key = rank_key(ev, prefer)
+            for j in [j for j in kept if rank_key(results[j], prefer) > key]:
+                del kept[j]
+
+    def finish(ranked, run=map):
+        top = ranked[0] if ranked else None
+        if top is not None and top.planned and not top.exact:
+            i = next(j for j, e in enumerate(results) if e is top)
+            if i in kept:
+                _finish(top, kept[i], bool(screen), run)
     if jobs > 1:
         # fork is quick and safe while OCCT is not loaded (mesh parts); with
         # OCCT's threads in the process a fork can deadlock, so spawn then
@@ -460,10 +534,12 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
         pool = ctx.Pool(jobs, initializer=_init,
                         initargs=(best, _BestKey(ctx), models if forkable else _portable(models), job))
         try:
-            for n, (i, ev) in enumerate(pool.imap_unordered(_work, items), 1):
-                results[i] = ev
+            for n, (i, ev, k) in enumerate(pool.imap_unordered(_work, items), 1):
+                take(i, ev, k)
                 if progress.report(n, _label(ev)) is False:
                     raise Cancelled()
+            ranked = sorted(results, key=lambda e: rank_key(e, prefer))
+            finish(ranked, pool.map)
             pool.close()
         except BaseException:
             pool.terminate()      # cancel: no worker is left running
@@ -474,14 +550,15 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
         _JOB["best"] = _LocalBest() if prune else None
         _JOB["best_key"] = _BestKey()
         for n, item in enumerate(items, 1):
-            i, ev = _work(item)
-            results[i] = ev
+            i, ev, k = _work(item)
+            take(i, ev, k)
             if progress.report(n, _label(ev)) is False:
                 raise Cancelled()
-    ranked = sorted(results, key=lambda e: rank_key(e, prefer))
+        ranked = sorted(results, key=lambda e: rank_key(e, prefer))
+        finish(ranked)
     if ranked and ranked[0].planned and not ranked[0].exact:
-        # not evaluated fully in the pool (it was not the best when done: a
-        # tie): its full evaluation now, with the same sampled deviation
+        # nothing kept of it (it was not the best when done: a tie, or a
+        # worker's failure): its full evaluation now, with the same sampled deviation
         top = ranked[0]
         exact = evaluate(models, brushes, list(components), options, top.direction, top.thickness, top.sources,
                          None, tl, best_key=_BestKey(), prefer=prefer)
