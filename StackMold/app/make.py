@@ -152,13 +152,13 @@ def new_mold(doc, parts, **params):
     return planner
 
 
-def edit(planner, **params):
-    """Set mold parameters and recompute as one undo step ("Edit mold"):
+def edit(planner, undo="Edit mold", **params):
+    """Set mold parameters and recompute as one undo step (named `undo`):
     undo brings back the parameters and the parts together."""
     doc = planner.Document
     own = not doc.HasPendingTransaction
     if own:
-        doc.openTransaction("Edit mold")
+        doc.openTransaction(undo)
     try:
         for name, value in params.items():
             if name not in po.PROPERTY_NAMES + ("MaxSheets", "ShowPreview"):
@@ -220,7 +220,7 @@ def export(planner, folder, progress=None):
     res = ensure_result(planner)
     inputs = [planner.Document.FileName] if planner.Document.FileName else []
     from ..core.fabrication import outputs
-    out = outputs.write_outputs(res.mold, res.plan, res.options.checked(), folder,
+    out = outputs.write_outputs(res.mold, with_orientation(planner, res.plan), res.options.checked(), folder,
                                 progress or po.FreeCADProgress(), inputs=inputs)
     planner.ExportFolder = out.out_dir
     return out
@@ -304,3 +304,56 @@ def make_example_mold(doc, name, **params):
     for c in ex.components:
         add_component(planner, c.kind, c.point, c.normal, Id=c.id, **dict(c.dims))
     return planner
+
+
+# What the cast-direction advisor chose for a mold (the Find cast direction
+# panel), kept on the planner so that an export says it, as --direction auto
+# does for the CLI (plan.summary["orientation"]).
+ORIENTATION_PROPERTY = "OrientationChoice"
+
+
+def note_orientation(planner, record):
+    """Keep the advisor's choice {"chosen": direction, "thickness": mm,
+    "casts", "cures", "candidates", ...} on the planner (hidden, JSON)."""
+    import json
+    if ORIENTATION_PROPERTY not in planner.PropertiesList:
+        # hidden output that does not touch the mold: the choice is a note, not an input
+        planner.addProperty("App::PropertyString", ORIENTATION_PROPERTY, "Mold",
+                            "What Find cast direction chose, and how it compared (JSON)", 4 | 8 | 16)
+    setattr(planner, ORIENTATION_PROPERTY, json.dumps(record, sort_keys=True) if record else "")
+
+
+def orientation_of(planner):
+    """The advisor's choice kept on the planner while the mold still casts
+    along it with its thickness (a later edit of either makes it stale), else None."""
+    import json
+    text = getattr(planner, ORIENTATION_PROPERTY, "") if ORIENTATION_PROPERTY in planner.PropertiesList else ""
+    try:
+        rec = json.loads(text) if text else None
+    except ValueError:
+        return None
+    if not isinstance(rec, dict) or "chosen" not in rec:
+        return None
+    d = planner.CastDirection
+    n = max(1e-12, (d.x * d.x + d.y * d.y + d.z * d.z) ** 0.5)
+    c = [float(x) for x in rec["chosen"]]
+    m = max(1e-12, sum(x * x for x in c) ** 0.5)
+    same = max(abs(a / n - b / m) for a, b in zip((d.x, d.y, d.z), c)) < 1e-5
+    if not same or abs(float(rec.get("thickness", -1.0)) - planner.SheetThickness.Value) > 1e-9:
+        return None
+    return rec
+
+
+def with_orientation(planner, plan):
+    """The plan, with summary["orientation"] when the advisor chose the
+    mold's cast direction (what the report and manual say)."""
+    rec = orientation_of(planner)
+    if rec is None or (plan.summary or {}).get("orientation"):
+        return plan
+    from dataclasses import replace
+    summary = dict(plan.summary or {})
+    o = {k: v for k, v in rec.items() if k != "thickness"}
+    # the mold's own plan counts (the advisor may not have planned a row it bounded)
+    o.update(casts=summary.get("casts", o.get("casts")), cures=summary.get("cures", o.get("cures")))
+    summary["orientation"] = o
+    return replace(plan, summary=summary)

@@ -378,8 +378,8 @@ def _work(item):
     j = _JOB
     keep = []
     ev = evaluate(j["models"], j["brushes"], j["components"], j["options"], direction, thickness, sources,
-                  j["best"], j["time_limit"], screen=j["screen"], best_key=j["best_key"], prefer=j["prefer"],
-                  keep=keep)
+                  j["best"], j["time_limit"], j["samples"], screen=j["screen"], best_key=j["best_key"],
+                  prefer=j["prefer"], keep=keep)
     if not keep:
         return i, ev, None
     if not j.get("worker"):
@@ -477,7 +477,8 @@ def resolve_brushes(models, brushes):
 
 
 def advise(models, brushes=(), components=(), options=None, thicknesses=None, sphere=0, jobs=None,
-           prefer="balanced", time_limit=None, prune=True, given=None, progress=NULL, screen=True):
+           prefer="balanced", time_limit=None, prune=True, given=None, progress=NULL, screen=True,
+           samples=DEVIATION_SAMPLES):
     """-> Advice: every candidate direction x thickness, ranked.
 
     `time_limit`: the planner's per candidate (default: the options' own,
@@ -486,7 +487,8 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
     without the castability annotation (the same casts, cures and times)
     and evaluate fully only each candidate that is the best so far when it
     is done, so the best's figures are exact; `screen=False` evaluates
-    every candidate fully (the reference the screening is measured against)."""
+    every candidate fully (the reference the screening is measured against).
+    `samples`: surface points the ranking compares deviations on."""
     from .pipeline import Options
     if prefer not in PREFER_WEIGHT_H_PER_MM:
         raise ParameterError(f"--prefer '{prefer}' is not one of {', '.join(PREFER_WEIGHT_H_PER_MM)}",
@@ -505,7 +507,7 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
     progress.stage("orienting", total=len(items))
     results = [None] * len(items)
     job = dict(brushes=brushes, components=list(components), options=options, time_limit=tl, screen=bool(screen),
-               prefer=prefer)
+               prefer=prefer, samples=int(samples))
     _JOB.update(job, models=models, worker=False)
     kept = {}                 # index -> what its worker kept, for each candidate that was the best so far
 
@@ -561,7 +563,7 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
         # worker's failure): its full evaluation now, with the same sampled deviation
         top = ranked[0]
         exact = evaluate(models, brushes, list(components), options, top.direction, top.thickness, top.sources,
-                         None, tl, best_key=_BestKey(), prefer=prefer)
+                         None, tl, int(samples), best_key=_BestKey(), prefer=prefer)
         if exact.planned and exact.casts == top.casts and exact.exact:
             exact.seconds += top.seconds
             ranked[0] = exact
@@ -573,6 +575,28 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
                              (f": {errors[0]}" if errors else ""),
                              "check the parts, or give a cast direction with --direction")
     return adv
+
+
+def choice_record(adv, ev):
+    """How a chosen candidate compared, for the plan summary's
+    "orientation" (what the report and manual say): its direction, casts
+    and cures, its rank among the candidates, the best's casts, what +Z
+    needs, and what the direction it replaces (the candidate "given") needs."""
+    def need(e):
+        return None if e is None else e.casts if e.planned else e.lower_bound
+
+    plus_z = next((e for e in adv.evaluations if e.direction == (0.0, 0.0, 1.0)
+                   and e.thickness == ev.thickness), None)
+    given = next((e for e in adv.evaluations if "given" in e.sources and e.thickness == ev.thickness), None)
+    rec = {"chosen": [round(x, 6) for x in ev.direction], "casts": ev.casts if ev.planned else None,
+           "cures": ev.cures if ev.planned else None, "candidates": len(adv.evaluations),
+           "rank": next(i for i, e in enumerate(adv.evaluations, 1) if e is ev),
+           "best_casts": adv.best.casts if adv.best else None,
+           "plus_z_casts": need(plus_z), "plus_z_planned": bool(plus_z and plus_z.planned)}
+    if given is not None:
+        rec.update(previous=[round(x, 6) for x in given.direction], previous_casts=need(given),
+                   previous_planned=bool(given.planned))
+    return rec
 
 
 def _label(ev):

@@ -34,7 +34,7 @@ COLUMN_TIPS = ("Cast direction (bold: the mold's current one)", "Sheet thickness
                "Hours to a finished part: laser, bench and curing", "Whether the cast count is proven minimal")
 CHART_WIDTH = 270          # px: the chart fits the default Combo View width
 POLL_MS = 100
-TITLE = "Set cast direction"      # the command's transaction; make.edit names the undo step itself
+TITLE = "Set cast direction"      # the undo step of OK (make.edit is told the name)
 
 current = None             # the open panel (scripts and tests reach it here)
 _last_run = None           # the last advisor run, which may still be finishing after its panel closed
@@ -122,22 +122,27 @@ class AdvisorRun(Progress):
 
 
 @commands._recorded
-def set_cast_direction(planner, direction, thickness):
+def set_cast_direction(planner, direction, thickness, orientation=None):
     """Cast along `direction` with `thickness` mm stock, and recompute the
-    mold once (one undo step with the command that runs it)."""
+    mold once (one undo step, "Set cast direction"). `orientation`: how the
+    choice compared (orient.choice_record), kept on the mold for its export's
+    report and manual."""
     d = tuple(float(x) for x in direction)
     if len(d) != 3 or sum(x * x for x in d) == 0:
         raise ParameterError(f"cast direction {direction!r} is not a direction",
                              "give three numbers that are not all 0, e.g. (0, 0, 1)")
     if not float(thickness) > 0:
         raise ParameterError(f"sheet thickness {thickness} mm is not positive", "give a thickness like 3 (mm)")
-    return make.edit(planner, CastDirection=d, SheetThickness=float(thickness))
+    if orientation is not None:
+        make.note_orientation(planner, dict(orientation, chosen=[float(x) for x in d], thickness=float(thickness)))
+    return make.edit(planner, undo=TITLE, CastDirection=d, SheetThickness=float(thickness))
 
 
-def macro_line(planner, direction, thickness):
+def macro_line(planner, direction, thickness, orientation=None):
     d = ", ".join(repr(float(x) + 0.0) for x in direction)
+    rec = "" if orientation is None else f", {orientation!r}"
     return (f"StackMold.gui.orient_panel.set_cast_direction({commands._ref(planner)}, ({d}), "
-            f"{float(thickness)!r})")
+            f"{float(thickness)!r}{rec})")
 
 
 # ---------------------------------------------------------------- display
@@ -441,7 +446,8 @@ class OrientPanel:
             commands._report("Find cast direction", "the mold was deleted while the panel was open: nothing set")
             return True
         Gui.addModule("StackMold.gui.orient_panel")
-        commands._do(planner.Document, TITLE, macro_line(planner, ev.direction, ev.thickness))
+        record = orient.choice_record(self.advice, ev)
+        commands._do(planner.Document, TITLE, macro_line(planner, ev.direction, ev.thickness, record))
         self._close()
         if commands.failed(planner):
             commands._report("Find cast direction", planner.Status)

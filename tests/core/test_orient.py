@@ -176,3 +176,29 @@ def test_build_direction_auto_writes_the_chart_report_and_manual(tmp_path, capsy
     assert "orientation_chart_svg" not in plan and "<svg" not in (out / "plan.json").read_text()
     assert cli.main(["verify", str(out / "plan.json")]) == 0
     assert cli.main(["verify", str(out)]) == 0       # the folder reads back with the chart in it
+
+
+def _ids(adv):
+    return [(e.direction, e.thickness) for e in adv.evaluations if e.planned]
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_screened_ranking_picks_the_best_of_the_full_evaluation(tee_models, jobs):
+    # few deviation samples, so that the ranking's sampled maximum is not the exact one
+    screened = orient.advise(tee_models, options=OPTS, jobs=jobs, samples=20)
+    full = orient.advise(tee_models, options=OPTS, jobs=jobs, samples=20, prune=False, screen=False)
+    b = screened.best
+    assert (b.direction, b.thickness) == (full.best.direction, full.best.thickness)
+    # the candidates both planned come in the same order
+    both = set(_ids(screened))
+    assert _ids(screened) == [k for k in _ids(full) if k in both]
+    # the rest were ranked on plans without the castability rules ...
+    assert any(e.planned and e.problems is None for e in screened.evaluations[1:])
+    # ... the best was evaluated fully: its figures are those of the full evaluation of its direction
+    ref = orient.evaluate(tee_models, [], [], OPTS.checked(), b.direction, b.thickness, time_limit=2.0, samples=0)
+    assert b.exact and ref.problems is not None
+    assert (b.casts, b.cures, b.problems, b.proven) == (ref.casts, ref.cures, ref.problems, ref.proven)
+    assert (full.best.problems, full.best.proven) == (ref.problems, ref.proven)
+    assert b.max_deviation_mm == pytest.approx(ref.max_deviation_mm)
+    assert b.mean_deviation_mm == pytest.approx(ref.mean_deviation_mm)
+    assert b.max_deviation_mm >= b.sampled_deviation_mm

@@ -187,6 +187,7 @@ def main():
           and planner.CureCount == ev.cures, (planner.Status, ev.casts, ev.cures))
     undo_after = list(doc.UndoNames)
     check("one undo step", len(undo_after) == len(undo_before) + 1, (undo_before, undo_after))
+    check("the undo step says what it did", undo_after[:1] == ["Set cast direction"], undo_after)
     stale = [o.Name for o in doc.Objects if "Touched" in o.State or "Invalid" in o.State]
     check("nothing touched", not stale, stale)
     Gui.SendMsgToActiveView("ViewFit")
@@ -195,12 +196,30 @@ def main():
     Gui.ActiveDocument.ActiveView.saveImage(view, 1000, 700, "White")
     report["files"]["view"] = view
 
+    # The export's report and manual say which direction was chosen and how it compared.
+    from StackMold.app import make
+    folder = os.path.join(OUT, "export")
+    make.export(planner, folder)
+    with open(os.path.join(folder, "report.json")) as f:
+        o = json.load(f).get("orientation") or {}
+    check("report says the chosen direction", o.get("chosen") is not None
+          and max(abs(a - b) for a, b in zip(o["chosen"], ev.direction)) < 1e-5, o)
+    best = panel.advice.best
+    check("report says how it compared", o.get("rank") == 2 and o.get("casts") == ev.casts
+          and o.get("best_casts") == best.casts and o.get("candidates") == len(panel.advice.evaluations)
+          and o.get("previous") == [0.0, 0.0, 1.0] and "plus_z_casts" in o, o)
+    with open(os.path.join(folder, "manual", "index.html")) as f:
+        html = f.read()
+    check("manual says the chosen direction", 'id="orientation"' in html, html[:200])
+
     # Undo brings back the direction and the thickness together.
     doc.undo()
     doc.recompute()
     d = planner.CastDirection
     check("undo restores", (d.x, d.y, d.z) == (0.0, 0.0, 1.0) and planner.SheetThickness.Value == START_THICKNESS
           and "verified" in planner.Status, (d, planner.SheetThickness.Value, planner.Status))
+    check("after undo the choice is not the mold's", make.orientation_of(planner) is None,
+          getattr(planner, make.ORIENTATION_PROPERTY, None))
 
 
 start(main, TIMEOUT)
