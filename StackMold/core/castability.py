@@ -169,7 +169,8 @@ def regularise_layer(regions, width, eps_area, grid=None, record=None):
         changed += removed
     for piece in added:
         # a filled sheet sliver joins the material it borders most
-        m = max(regs, key=lambda mm: piece.buffer(1e-6).intersection(regs[mm].boundary).length)
+        m = next(iter(regs)) if len(regs) == 1 else \
+            max(regs, key=lambda mm: piece.buffer(1e-6).intersection(regs[mm].boundary).length)
         regs[m] = _mp(regs[m].union(piece))
         changed.append(piece)
     if len(regs) > 1:
