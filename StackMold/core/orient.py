@@ -11,7 +11,14 @@ deviation from the model.
 
 Work is shared out to a process pool; a candidate whose planner lower bound
 is already above the best cast count found so far is not planned at all
-(it cannot win), which is most of them on real models. Parts are loaded and
+(it cannot win), which is most of them on real models. The rest are ranked
+on plans made without the castability annotation (sprues and vents change
+no step, so casts, cures and times are the same) and a sampled deviation;
+only a candidate that is the best so far when its worker is done is kept,
+and the one ranked first is then evaluated fully (castability rules, the
+deviation on every surface sample) from what its worker kept, split over
+the pool: the ranking is the one an exhaustive run gives, and the best's
+figures are exact. Parts are loaded and
 checked once; each candidate only rotates and re-slices them. Brush
 selectors are resolved once, in the model's own frame, so `top:30` paints
 the same faces whatever direction is tried.
