@@ -11,7 +11,14 @@ deviation from the model.
 
 Work is shared out to a process pool; a candidate whose planner lower bound
 is already above the best cast count found so far is not planned at all
-(it cannot win), which is most of them on real models. Parts are loaded and
+(it cannot win), which is most of them on real models. The rest are ranked
+on plans made without the castability annotation (sprues and vents change
+no step, so casts, cures and times are the same) and a sampled deviation;
+only a candidate that is the best so far when its worker is done is kept,
+and the one ranked first is then evaluated fully (castability rules, the
+deviation on every surface sample) from what its worker kept, split over
+the pool: the ranking is the one an exhaustive run gives, and the best's
+figures are exact. Parts are loaded and
 checked once; each candidate only rotates and re-slices them. Brush
 selectors are resolved once, in the model's own frame, so `top:30` paints
 the same faces whatever direction is tried.
@@ -21,6 +28,7 @@ Plain Python (no FreeCAD); OCP only through the layering of B-rep parts."""
 import math
 import multiprocessing as mp
 import os
+import pickle
 import time
 from dataclasses import dataclass, field, asdict, replace
 
@@ -54,6 +62,9 @@ class Evaluation:
     stack_height_mm: float = None
     max_deviation_mm: float = None
     mean_deviation_mm: float = None
+    sampled_deviation_mm: float = None   # max over DEVIATION_SAMPLES points: what the ranking compares
+    problems: int = None          # castability rules the plan breaks (None: not checked, see `exact`)
+    exact: bool = False           # figures of the full evaluation: castability checked, deviation on every sample
     dissolvable_ml: float = None
     lower_bound: int = None
     proven: bool = False
@@ -71,8 +82,8 @@ class Evaluation:
     def to_json(self):
         d = asdict(self)
         d["direction"] = [round(x, 6) for x in self.direction]
-        for k in ("stack_height_mm", "max_deviation_mm", "mean_deviation_mm", "dissolvable_ml",
-                  "laser_minutes", "cure_hours", "total_hours", "seconds"):
+        for k in ("stack_height_mm", "max_deviation_mm", "mean_deviation_mm", "sampled_deviation_mm",
+                  "dissolvable_ml", "laser_minutes", "cure_hours", "total_hours", "seconds"):
             if d[k] is not None:
                 d[k] = round(d[k], 4)
         d["sources"] = list(self.sources)
@@ -199,6 +210,16 @@ def candidates(models, sphere=0, given=None):
 DEVIATION_SAMPLES = 2000      # surface points per candidate; the chosen one is measured on all of them
 
 
+def _samples(layered, samples):
+    """Surface points for the deviation: `samples` of them drawn with a
+    fixed seed (the same ones for every candidate), or all (0)."""
+    from . import preview
+    P = preview.surface_samples(layered)
+    if samples and len(P) > samples:
+        P = P[np.random.default_rng(0).choice(len(P), samples, replace=False)]
+    return P
+
+
 def _figures(ev, layered, plan_, samples=DEVIATION_SAMPLES):
     from . import preview
     inst = plan_.instance
@@ -222,17 +243,46 @@ def _figures(ev, layered, plan_, samples=DEVIATION_SAMPLES):
     handling = sum(HANDLING_MINUTES.get(st["op"], 0.0) for st in plan_.steps)
     ev.cure_hours = cure_min / 60.0
     ev.total_hours = (cure_min + handling + ev.laser_minutes) / 60.0
-    P = preview.surface_samples(layered)
-    if samples and len(P) > samples:
-        P = P[np.random.default_rng(0).choice(len(P), samples, replace=False)]
-    dv = preview.deviation(layered, points=P)
+    dv = preview.deviation(layered, points=_samples(layered, samples))
     ev.max_deviation_mm, ev.mean_deviation_mm = dv.max_mm, dv.mean_mm
+    ev.sampled_deviation_mm = dv.max_mm
+
+
+def _castability(ev, plan_, opts):
+    """The castability rules on a plan made without them (the planner's own
+    annotate step, on the same steps): sprues, vents and what is broken."""
+    from . import castability
+    th = castability.thresholds({k: getattr(opts, k) for k in castability.THRESHOLDS})
+    problems = castability.annotate(plan_, th, vent_diameter=opts.vent_diameter, spillage=opts.spillage)
+    ev.problems = len(problems)
+    if problems:
+        ev.proven = False     # as the planner says: a mold-model/1 fallback, not the proven optimum
+    return problems
+
+
+def _exactly(ev, layered, plan_, opts, annotated):
+    """The full figures of a candidate that may be the best: castability
+    checked and the deviation measured on every surface sample. The ranking
+    keeps comparing the sampled deviation, so it does not change."""
+    from . import preview
+    if not annotated:
+        _castability(ev, plan_, opts)
+    dv = preview.deviation(layered, points=_samples(layered, 0))
+    ev.max_deviation_mm, ev.mean_deviation_mm = dv.max_mm, dv.mean_mm
+    ev.exact = True
 
 
 def evaluate(models, brushes, components, options, direction, thickness, sources=(), best_casts=None,
-             time_limit=None, samples=DEVIATION_SAMPLES):
+             time_limit=None, samples=DEVIATION_SAMPLES, screen=False, best_key=None, prefer="balanced", keep=None):
     """One candidate: slice, bound, and plan unless its bound is above
-    `best_casts` (a shared value, or an int, or None)."""
+    `best_casts` (a shared value, or an int, or None).
+
+    `screen`: plan without the castability annotation (sprues, vents: the
+    same steps, so the same casts, cures and times) for ranking; `best_key`
+    (a shared best rank key, see _BestKey) then says whether this candidate
+    is the best so far, and only then is it evaluated fully (_exactly), or,
+    given a list `keep`, its (layered, plan, options) are put there for the
+    caller to finish. Without `best_key` a screened candidate is left screened."""
     from . import pipeline, planner
     from .relations import Relations
     t0 = time.perf_counter()
@@ -245,15 +295,26 @@ def evaluate(models, brushes, components, options, direction, thickness, sources
         inst = layered.instance
         ev.sheets = len(inst.layers)
         ev.stack_height_mm = ev.sheets * inst.sheet_thickness
-        rel = Relations(inst)
-        ev.lower_bound = planner.Search(rel, time.perf_counter() + opts.time_limit).lower_bound(0)
         best = _read(best_casts)
+        if best is not None:
+            # the bound alone first (the planner computes it again): no plan when it cannot win
+            rel = Relations(inst)
+            ev.lower_bound = planner.Search(rel, time.perf_counter() + opts.time_limit).lower_bound(0)
         if best is not None and ev.lower_bound > best:
             ev.pruned = True
         else:
-            plan_ = pipeline.plan(inst, opts)
+            plan_ = planner.plan(inst, time_limit=opts.time_limit, seed=opts.seed,
+                                 castability={k: getattr(opts, k) for k in pipeline.THRESHOLDS},
+                                 vent_diameter=opts.vent_diameter, spillage=opts.spillage, annotate=not screen)
+            if not screen:
+                ev.problems = len(plan_.summary.get("castability_problems", ()))
             _figures(ev, layered, plan_, samples)
             _lower(best_casts, ev.casts)
+            if best_key is not None and best_key.offer(rank_key(ev, prefer)):
+                if keep is not None:
+                    keep.append((layered, plan_, opts))
+                else:
+                    _exactly(ev, layered, plan_, opts, annotated=not screen)
     except StackMoldError as exc:
         ev.error = str(exc)
     except Exception as exc:      # one direction's fault must not end the search: it is listed with its cause
@@ -288,16 +349,92 @@ class _LocalBest:
         return contextlib.nullcontext()
 
 
+class _BestKey:
+    """The best rank key found so far, shared by the pool's workers (an
+    mp.Array of three doubles, or a plain list in one process)."""
+    def __init__(self, ctx=None):
+        inf = float("inf")
+        self.key = ctx.Array("d", [inf, inf, inf]) if ctx is not None else [inf, inf, inf]
+
+    def offer(self, key):
+        """True when `key` (a planned candidate's rank_key) is at least as
+        good as every one offered before; it becomes the best."""
+        k = tuple(float(x) for x in key[1:])
+        lock = self.key.get_lock() if hasattr(self.key, "get_lock") else None
+        if lock is None:
+            return self._offer(k)
+        with lock:
+            return self._offer(k)
+
+    def _offer(self, k):
+        if k <= tuple(self.key[:]):
+            self.key[:] = list(k)
+            return True
+        return False
+
+
 # What every candidate shares. Spawned workers (see advise) get the parts
 # once, in their initializer, as plain data: meshes as arrays, B-reps as BREP text.
 _JOB = {}
 
 
 def _work(item):
+    """-> (index, Evaluation, what the best so far needs to be finished: its
+    (layered, plan, options), pickled in a worker, or None)."""
     i, direction, thickness, sources = item
     j = _JOB
-    return i, evaluate(j["models"], j["brushes"], j["components"], j["options"], direction, thickness, sources,
-                       j["best"], j["time_limit"])
+    keep = []
+    ev = evaluate(j["models"], j["brushes"], j["components"], j["options"], direction, thickness, sources,
+                  j["best"], j["time_limit"], j["samples"], screen=j["screen"], best_key=j["best_key"],
+                  prefer=j["prefer"], keep=keep)
+    if not keep:
+        return i, ev, None
+    if not j.get("worker"):
+        return i, ev, keep[0]
+    try:
+        return i, ev, pickle.dumps(keep[0], protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception:
+        # B-rep parts (OCCT shapes) do not pickle: this worker finishes it now
+        _exactly(ev, *keep[0], annotated=not j["screen"])
+        return i, ev, None
+
+
+# The best candidate's full evaluation, in parts the pool runs side by side:
+# the castability rules on its plan, and its deviation on every surface
+# sample in FINISH_SPLIT shares (the largest of the shares' maxima is the max).
+FINISH_SPLIT = 2
+
+
+def _finish_part(task):
+    what, kept, share = task
+    layered, plan_, opts = pickle.loads(kept) if isinstance(kept, bytes) else kept
+    if what == "castability":
+        ev = Evaluation((0.0, 0.0, 1.0), 0.0)
+        _castability(ev, plan_, opts)
+        return what, ev.problems
+    from . import preview
+    P = _samples(layered, 0)[share::FINISH_SPLIT]
+    if len(P) == 0:
+        return what, (0.0, 0.0, 0)
+    dv = preview.deviation(layered, points=P)
+    return what, (dv.max_mm, dv.mean_mm, len(P))
+
+
+def _finish(ev, kept, screen, run=map):
+    """The best candidate evaluated fully from what its worker kept (`run`:
+    the pool's map, or the built-in one)."""
+    tasks = ([("castability", kept, 0)] if screen else []) + [("deviation", kept, k) for k in range(FINISH_SPLIT)]
+    worst, total, n = 0.0, 0.0, 0
+    for what, out in run(_finish_part, tasks):
+        if what == "castability":
+            ev.problems = out
+            if out:
+                ev.proven = False
+        else:
+            worst, total, n = max(worst, out[0]), total + out[1] * out[2], n + out[2]
+    if n:
+        ev.max_deviation_mm, ev.mean_deviation_mm = worst, total / n
+    ev.exact = True
 
 
 def _portable(models):
@@ -311,12 +448,12 @@ def _portable(models):
     return out
 
 
-def _init(best, models, job):
+def _init(best, best_key, models, job):
     for m in models:
         if m.kind != "mesh" and isinstance(m.shape, str):
             from .occ import shapes
             m.shape = shapes.from_brep_text(m.shape)
-    _JOB.update(job, models=models, best=best)
+    _JOB.update(job, models=models, best=best, best_key=best_key, worker=True)
 
 
 def rank_key(ev, prefer="balanced"):
@@ -324,7 +461,9 @@ def rank_key(ev, prefer="balanced"):
     if not ev.planned:
         # unplanned last: pruned ones by their bound, failed ones at the very end
         return (1 if ev.pruned else 2, ev.lower_bound if ev.lower_bound is not None else 1 << 30, 0.0, 0.0)
-    return (0, ev.casts, ev.cures, ev.total_hours + w * (ev.max_deviation_mm or 0.0))
+    # the sampled deviation, the same for every candidate (the best's exact one is measured on all samples)
+    dev = ev.sampled_deviation_mm if ev.sampled_deviation_mm is not None else ev.max_deviation_mm
+    return (0, ev.casts, ev.cures, ev.total_hours + w * (dev or 0.0))
 
 
 def pareto(evals):
@@ -345,12 +484,18 @@ def resolve_brushes(models, brushes):
 
 
 def advise(models, brushes=(), components=(), options=None, thicknesses=None, sphere=0, jobs=None,
-           prefer="balanced", time_limit=None, prune=True, given=None, progress=NULL):
+           prefer="balanced", time_limit=None, prune=True, given=None, progress=NULL, screen=True,
+           samples=DEVIATION_SAMPLES):
     """-> Advice: every candidate direction x thickness, ranked.
 
     `time_limit`: the planner's per candidate (default: the options' own,
     at most 2 s); `prune=False` plans every candidate (the exhaustive
-    reference the pruning is measured against)."""
+    reference the pruning is measured against). `screen`: rank on plans
+    without the castability annotation (the same casts, cures and times)
+    and evaluate fully only each candidate that is the best so far when it
+    is done, so the best's figures are exact; `screen=False` evaluates
+    every candidate fully (the reference the screening is measured against).
+    `samples`: surface points the ranking compares deviations on."""
     from .options import Options
     if prefer not in PREFER_WEIGHT_H_PER_MM:
         raise ParameterError(f"--prefer '{prefer}' is not one of {', '.join(PREFER_WEIGHT_H_PER_MM)}",
@@ -368,8 +513,26 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
     t0 = time.perf_counter()
     progress.stage("orienting", total=len(items))
     results = [None] * len(items)
-    job = dict(brushes=brushes, components=list(components), options=options, time_limit=tl)
-    _JOB.update(job, models=models)
+    job = dict(brushes=brushes, components=list(components), options=options, time_limit=tl, screen=bool(screen),
+               prefer=prefer, samples=int(samples))
+    _JOB.update(job, models=models, worker=False)
+    kept = {}                 # index -> what its worker kept, for each candidate that was the best so far
+
+    def take(i, ev, k):
+        results[i] = ev
+        if k is not None:
+            kept[i] = k
+            # only the best so far (and ties) can be ranked first: let the rest go
+            key = rank_key(ev, prefer)
+            for j in [j for j in kept if rank_key(results[j], prefer) > key]:
+                del kept[j]
+
+    def finish(ranked, run=map):
+        top = ranked[0] if ranked else None
+        if top is not None and top.planned and not top.exact:
+            i = next(j for j, e in enumerate(results) if e is top)
+            if i in kept:
+                _finish(top, kept[i], bool(screen), run)
     if jobs > 1:
         # fork is quick and safe while OCCT is not loaded (mesh parts); with
         # OCCT's threads in the process a fork can deadlock, so spawn then
@@ -377,12 +540,15 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
         forkable = "fork" in mp.get_all_start_methods() and not any(m.startswith("OCP") for m in sys.modules)
         ctx = mp.get_context("fork" if forkable else "spawn")
         best = ctx.Value("i", -1) if prune else None
-        pool = ctx.Pool(jobs, initializer=_init, initargs=(best, models if forkable else _portable(models), job))
+        pool = ctx.Pool(jobs, initializer=_init,
+                        initargs=(best, _BestKey(ctx), models if forkable else _portable(models), job))
         try:
-            for n, (i, ev) in enumerate(pool.imap_unordered(_work, items), 1):
-                results[i] = ev
+            for n, (i, ev, k) in enumerate(pool.imap_unordered(_work, items), 1):
+                take(i, ev, k)
                 if progress.report(n, _label(ev)) is False:
                     raise Cancelled()
+            ranked = sorted(results, key=lambda e: rank_key(e, prefer))
+            finish(ranked, pool.map)
             pool.close()
         except BaseException:
             pool.terminate()      # cancel: no worker is left running
@@ -391,18 +557,21 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
             pool.join()
     else:
         _JOB["best"] = _LocalBest() if prune else None
+        _JOB["best_key"] = _BestKey()
         for n, item in enumerate(items, 1):
-            i, ev = _work(item)
-            results[i] = ev
+            i, ev, k = _work(item)
+            take(i, ev, k)
             if progress.report(n, _label(ev)) is False:
                 raise Cancelled()
-    ranked = sorted(results, key=lambda e: rank_key(e, prefer))
-    if ranked and ranked[0].planned:
-        # the chosen candidate's deviation on every surface sample, not a subset
+        ranked = sorted(results, key=lambda e: rank_key(e, prefer))
+        finish(ranked)
+    if ranked and ranked[0].planned and not ranked[0].exact:
+        # nothing kept of it (it was not the best when done: a tie, or a
+        # worker's failure): its full evaluation now, with the same sampled deviation
         top = ranked[0]
         exact = evaluate(models, brushes, list(components), options, top.direction, top.thickness, top.sources,
-                         None, tl, samples=0)
-        if exact.planned and exact.casts == top.casts:
+                         None, tl, int(samples), best_key=_BestKey(), prefer=prefer)
+        if exact.planned and exact.casts == top.casts and exact.exact:
             exact.seconds += top.seconds
             ranked[0] = exact
     adv = Advice(ranked, prefer, time.perf_counter() - t0, jobs, sum(1 for e in ranked if e.pruned))
@@ -413,6 +582,28 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
                              (f": {errors[0]}" if errors else ""),
                              "check the parts, or give a cast direction with --direction")
     return adv
+
+
+def choice_record(adv, ev):
+    """How a chosen candidate compared, for the plan summary's
+    "orientation" (what the report and manual say): its direction, casts
+    and cures, its rank among the candidates, the best's casts, what +Z
+    needs, and what the direction it replaces (the candidate "given") needs."""
+    def need(e):
+        return None if e is None else e.casts if e.planned else e.lower_bound
+
+    plus_z = next((e for e in adv.evaluations if e.direction == (0.0, 0.0, 1.0)
+                   and e.thickness == ev.thickness), None)
+    given = next((e for e in adv.evaluations if "given" in e.sources and e.thickness == ev.thickness), None)
+    rec = {"chosen": [round(x, 6) for x in ev.direction], "casts": ev.casts if ev.planned else None,
+           "cures": ev.cures if ev.planned else None, "candidates": len(adv.evaluations),
+           "rank": next(i for i, e in enumerate(adv.evaluations, 1) if e is ev),
+           "best_casts": adv.best.casts if adv.best else None,
+           "plus_z_casts": need(plus_z), "plus_z_planned": bool(plus_z and plus_z.planned)}
+    if given is not None:
+        rec.update(previous=[round(x, 6) for x in given.direction], previous_casts=need(given),
+                   previous_planned=bool(given.planned))
+    return rec
 
 
 def _label(ev):
