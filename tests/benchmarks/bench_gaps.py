@@ -33,7 +33,7 @@ def run(inst, limit):
     s = p.summary
     best_ms = s.get("best_found_ms")
     return {"casts": s["casts"], "bound": s["lower_bound_casts"], "gap": s["casts"] - s["lower_bound_casts"],
-            "proven": bool(s["optimal"]), "best_s": None if best_ms is None else best_ms / 1000.0,
+            "proven": bool(s.get("proven", s["optimal"])), "best_s": None if best_ms is None else best_ms / 1000.0,
             "wall_s": round(wall, 2), "verified": bool(verify.verify(p).ok)}
 
 
