@@ -17,7 +17,8 @@ Schemes (second and third materials, painted with the CLI's selectors):
 - cap: the top 30 % (chord);
 - sphere: a 2 mm-deep patch within 30 % of the size of the middle;
 - three: top 30 % and bottom 25 % (chord), three materials.
-Trapped regions get the dissolvable fill as in every build.
+Trapped regions get the dissolvable fill as in every build; painted
+regions below a minimum batch are kept (min_batch_ml 0).
 
 Instances are cached as stackmold-plan JSON under the cache folder
 (default: $TMPDIR/stackmold-gap-instances) keyed by name and code version,
@@ -148,7 +149,11 @@ def _extent(model):
 
 def _parts(name, thickness):
     path = model_file(name)
-    opts = Options(repair=True, sheet_thickness=thickness, direction=UP.get(name, (0.0, 0.0, 1.0)))
+    # min_batch_ml=0: a painted region below a batch stays its own material
+    # (the build would give it to its neighbour), so every scheme keeps the
+    # multi-material structure the planner is measured on
+    opts = Options(repair=True, sheet_thickness=thickness, direction=UP.get(name, (0.0, 0.0, 1.0)),
+                   min_batch_ml=0.0)
     parts = pipeline.load_parts([PartSpec(str(path), BASE)], opts)
     size = float(_extent(parts[0]).max())
     if parts[0].kind == "mesh" and abs(size - SIZE) > 0.5 and name != "knot":
@@ -192,11 +197,18 @@ for _model in ("knot", "bunny", "chair"):
         CASES[f"{_model}-{_scheme}-2mm"] = (_model, _scheme, 2.0)
 
 
+SLICING = ("layering.py", "slicer.py", "castability.py", "batches.py", "brushes.py", "meshio.py", "model.py")
+
+
 def _version():
-    """Changes when the slicing code does, so the cache never serves stale cuts."""
+    """Changes when the slicing code does, so the cache never serves stale
+    cuts. STACKMOLD_GAP_VERSION names another version's cuts: an older
+    planner can then be run on exactly the instances of this one."""
+    if os.environ.get("STACKMOLD_GAP_VERSION"):
+        return os.environ["STACKMOLD_GAP_VERSION"]
     h = hashlib.sha256()
     for f in sorted((ROOT / "StackMold" / "core").glob("*.py")):
-        if f.name in ("layering.py", "slicer.py", "castability.py", "brushes.py", "meshio.py", "model.py"):
+        if f.name in SLICING:
             h.update(f.read_bytes())
     return h.hexdigest()[:12]
 
