@@ -246,11 +246,6 @@ Build it anyway (MaxSheets becomes {n})?</source>
         <translation type="unfinished"></translation>
     </message>
     <message>
-        <location filename="../../StackMold/gui/progress_dialog.py"/>
-        <source>StackMold: recomputing the mold</source>
-        <translation type="unfinished"></translation>
-    </message>
-    <message>
         <location filename="../../StackMold/gui/taskpanels.py"/>
         <source>Sheet thickness</source>
         <translation type="unfinished"></translation>
