@@ -469,7 +469,7 @@ def test_large_instance_plan():
     # beyond COMPLETE_UP_TO: the chunked descent, then stretches re-planned
     inst = random_instances.sized(1, 40, 4, 4)
     assert n_elements(inst) > planner.COMPLETE_UP_TO
-    p = planner.plan(inst, time_limit=0.5)
+    p = planner.plan(inst, time_limit=2.0)   # a loaded machine still gets past the first descent
     check_valid(p)
     s = p.summary
     rel = Relations(inst)

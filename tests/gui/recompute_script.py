@@ -164,7 +164,12 @@ def cancelled(doc, planner, stage, thickness):
     process_events()
     check(f"{tag}: progress dialog shown", cancel.dialog_seen and "StackMold" in cancel.dialog_text,
           (cancel.stages, cancel.dialog_text))
-    check(f"{tag}: stopped within the stage", cancel.after <= {stage}, (cancel.after, cancel.stages))
+    # the press is a Qt event: the recompute sees it at the next report that
+    # lets events through, at the latest early in the next stage
+    order = ["loading", "slicing", "elements", "planning", "parts", "shapes", "export"]
+    allowed = {stage} | set(order[order.index(stage) + 1:order.index(stage) + 2])
+    check(f"{tag}: stopped within the stage or at the start of the next", cancel.after <= allowed,
+          (cancel.after, cancel.stages))
     from PySide import QtGui
     import FreeCADGui as Gui
     left = [d for d in Gui.getMainWindow().findChildren(QtGui.QProgressDialog) if d.isVisible()]
