@@ -27,7 +27,7 @@ import shapely
 from shapely.geometry import MultiPolygon
 from shapely.ops import unary_union
 
-from .model import polygons
+from .model import linked_groups, polygons
 
 CONTACT_TOL = 1e-4     # mm: pieces this close share a boundary
 
@@ -53,25 +53,18 @@ def regions_3d(all_regions, eps_area):
                 if p.area > eps_area:
                     by_layer_mat.setdefault((k, m), []).append(len(nodes))
                     nodes.append((k, m, p))
-    parent = list(range(len(nodes)))
 
-    def find(a):
-        while parent[a] != a:
-            parent[a] = parent[parent[a]]
-            a = parent[a]
-        return a
-    for (k, m), ids in by_layer_mat.items():
-        for b in by_layer_mat.get((k + 1, m), []):
-            pb = nodes[b][2]
-            for a in ids:
-                pa = nodes[a][2]
-                if pa.intersects(pb) and pa.intersection(pb).area > eps_area:
-                    parent[find(a)] = find(b)
-    groups = {}
-    for i in range(len(nodes)):
-        groups.setdefault(find(i), []).append(i)
+    def links():
+        for (k, m), ids in by_layer_mat.items():
+            for b in by_layer_mat.get((k + 1, m), []):
+                pb = nodes[b][2]
+                for a in ids:
+                    pa = nodes[a][2]
+                    if pa.intersects(pb) and pa.intersection(pb).area > eps_area:
+                        yield a, b
+    groups = linked_groups(len(nodes), links())
     out = []
-    for ids in groups.values():
+    for ids in groups:
         m = nodes[ids[0]][1]
         out.append((m, [(nodes[i][0], nodes[i][2]) for i in sorted(ids)]))
     return out

@@ -20,7 +20,7 @@ import shapely
 from shapely.geometry import Point, Polygon, MultiPolygon
 from shapely.ops import unary_union, polylabel, nearest_points
 
-from .model import polygons
+from .model import linked_groups, polygons
 
 RULES_2 = "mold-model/2"
 RULES_1 = "mold-model/1"
@@ -448,28 +448,21 @@ class _Cast:
         polys = [ctx.emap[i].polygon for i in ids]
         layer = [ctx.emap[i].layer for i in ids]
         tol = 0.5 * ctx.eps_len
-        parent = list(range(len(ids)))
 
-        def find(a):
-            while parent[a] != a:
-                parent[a] = parent[parent[a]]
-                a = parent[a]
-            return a
-        for a in range(len(ids)):
-            for b in range(a + 1, len(ids)):
-                d = abs(layer[a] - layer[b])
-                if d > 1 or polys[a].distance(polys[b]) > tol:
-                    continue
-                if d == 0:
-                    linked = polys[a].boundary.intersection(polys[b].buffer(tol)).length > ctx.eps_len
-                else:
-                    linked = polys[a].intersection(polys[b]).area > ctx.eps_area
-                if linked:
-                    parent[find(a)] = find(b)
-        groups = {}
-        for a in range(len(ids)):
-            groups.setdefault(find(a), []).append(ids[a])
-        return sorted(groups.values(), key=lambda g: g[0])
+        def links():
+            for a in range(len(ids)):
+                for b in range(a + 1, len(ids)):
+                    d = abs(layer[a] - layer[b])
+                    if d > 1 or polys[a].distance(polys[b]) > tol:
+                        continue
+                    if d == 0:
+                        linked = polys[a].boundary.intersection(polys[b].buffer(tol)).length > ctx.eps_len
+                    else:
+                        linked = polys[a].intersection(polys[b]).area > ctx.eps_area
+                    if linked:
+                        yield a, b
+        groups = [[ids[a] for a in g] for g in linked_groups(len(ids), links())]
+        return sorted(groups, key=lambda g: g[0])
 
     def open_region(self, comp):
         ctx = self.ctx

@@ -173,3 +173,22 @@ class Layered:
     # rule 1: the largest change section regularisation at min_feature made
     # to the object: {"max_mm", "layer", "at": (x, y)} (mold frame), or None
     regularisation: Optional[dict] = None
+
+
+def linked_groups(n, links):
+    """Connected groups of the items 0..n-1 joined by the pairs `links`:
+    lists of indices in increasing order, the groups ordered by their first
+    index (union-find with path halving)."""
+    parent = list(range(n))
+
+    def find(a):
+        while parent[a] != a:
+            parent[a] = parent[parent[a]]
+            a = parent[a]
+        return a
+    for a, b in links:
+        parent[find(a)] = find(b)
+    groups = {}
+    for i in range(n):
+        groups.setdefault(find(i), []).append(i)
+    return list(groups.values())
