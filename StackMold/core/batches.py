@@ -99,6 +99,15 @@ def absorb_small_regions(all_regions, t, min_batch_ml, spillage=0.15, whole_part
     if min_batch_ml <= 0 or not all_regions:
         return all_regions, [], {}
     factor = t / 1000.0 * (1.0 + spillage)
+    # a region is only absorbed while its material's total is below a
+    # batch, and totals only grow by absorbing: where every material's
+    # total makes a batch (one material always), nothing moves
+    first = {}
+    for layer in all_regions:
+        for m, g in layer:
+            first[m] = first.get(m, 0.0) + g.area * factor
+    if len(first) < 2 or all(v >= min_batch_ml for v in first.values()):
+        return all_regions, [], {}
     regions = regions_3d(all_regions, eps_area)
     total = {}
     for m, pieces in regions:

@@ -670,9 +670,9 @@ def _absorb_slivers(pieces, width):
     they share most boundary with, so no element is a sliver a laser
     cannot cut or a pour cannot fill. Parts touching nothing stay (the
     sliver warning names them). -> (pieces, moved geometry or None)."""
-    if width <= 0 or len(pieces) < 2:
-        return pieces, None
     mats = [m for m, _ in pieces]
+    if width <= 0 or len(set(mats)) < 2:
+        return pieces, None       # a sliver only ever moves to another material
     geoms = [g for _, g in pieces]
     moved = []
     for i in range(len(geoms)):

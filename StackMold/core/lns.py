@@ -543,7 +543,7 @@ def first_search_time(left):
     return min(0.75 * left, 0.5 + 0.25 * left)
 
 
-def improve_until(rel, phases, deadline, lower_bound=0, seed=0, progress=_progress.NULL):
+def improve_until(rel, phases, deadline, lower_bound=0, seed=0, progress=_progress.NULL, stronger_bound=None):
     """The planner's improvement phase: LNS runs and attempts to prove the
     incumbent optimal by a complete search take turns until the deadline,
     a proof, or the lower bound. A run that stalls (PATIENCE re-planned
@@ -552,8 +552,12 @@ def improve_until(rel, phases, deadline, lower_bound=0, seed=0, progress=_progre
     turn) from `phases` again: different descents end in different
     local optima.
 
+    `stronger_bound(upper)`, when given, is asked once, after the sweep and
+    a short proof attempt have not settled the count, for a better proven
+    lower bound (the slot-model MIP: too slow to run on every plan).
+
     Returns (phases, states explored, when the best was found (perf_counter)
-    or None, proven optimal, cancelled)."""
+    or None, proven optimal, cancelled, the lower bound)."""
     best = list(phases)
     states = 0
     found = None
@@ -564,16 +568,52 @@ def improve_until(rel, phases, deadline, lower_bound=0, seed=0, progress=_progre
     if len(swept) < len(best):
         best, found = swept, time.perf_counter()
     if len(best) <= lower_bound or time.perf_counter() >= deadline:
-        return best, states, found, False, False
+        return best, states, found, False, False, lower_bound
     first = LNS(rel, best, deadline, lower_bound, seed, progress)
     if not first.valid:
-        return best, states, found, False, False
+        return best, states, found, False, False, lower_bound
     optimal = False
     cancelled = False
     tried = set()           # (casts, cap) whose proof attempt ran out of time or proved nothing
+
+    def prove(share, once):
+        """Proof attempts at the incumbent's cast count, each cap in turn,
+        with `share` of the time left each: (proven, cancelled). `once`: an
+        attempt that runs out of time is not tried again at that count."""
+        nonlocal best, found, states
+        for cap in PROOF_CAPS:
+            key = (len(best), cap)
+            now = time.perf_counter()
+            if key in tried or now >= deadline or len(best) <= lower_bound:
+                continue
+            if once:
+                tried.add(key)
+            s = BudgetSearch(rel, min(deadline, now + share * (deadline - now)), progress, complete=True, cap=cap)
+            s.share(first.phase_cache, first.bound_cache)
+            s.target = lower_bound    # a plan at the bound ends it (where Search has a target)
+            finished = s.run(incumbent=best)
+            states += s.states
+            if s.cancelled:
+                return False, True
+            if s.best_casts < len(best):
+                best, found = s.best, s.found_at
+            if finished and s.exhaustive:
+                return True, False
+            if not finished:
+                return False, False     # a larger cap would be slower still
+            tried.add(key)              # finished, capped: proved nothing at this cap
+        return False, False
+
+    # a short proof attempt first: where the first search only missed the
+    # proof because of its cap, a larger one often settles it in
+    # milliseconds, and the improvement runs would spend the budget for nothing
+    optimal, cancelled = prove(0.05, once=False)
+    if not optimal and not cancelled and stronger_bound is not None and len(best) > lower_bound:
+        lower_bound = max(lower_bound, min(len(best), stronger_bound(len(best))))
+        first.lb = lower_bound
     turn = 0
     run = first
-    while not cancelled and len(best) > lower_bound and time.perf_counter() < deadline:
+    while not optimal and not cancelled and len(best) > lower_bound and time.perf_counter() < deadline:
         if run is None:
             start = phases if turn % 2 else best
             run = LNS(rel, start, deadline, lower_bound, seed * 7919 + turn, progress,
@@ -585,28 +625,9 @@ def improve_until(rel, phases, deadline, lower_bound=0, seed=0, progress=_progre
             best, found = run.best, run.found_at
         run = None
         turn += 1
-        for cap in PROOF_CAPS:
-            key = (len(best), cap)
-            now = time.perf_counter()
-            if cancelled or key in tried or now >= deadline or len(best) <= lower_bound:
-                continue
-            tried.add(key)
-            s = BudgetSearch(rel, min(deadline, now + 0.4 * (deadline - now)), progress, complete=True, cap=cap)
-            s.share(first.phase_cache, first.bound_cache)
-            s.target = lower_bound    # a plan at the bound ends it (where Search has a target)
-            finished = s.run(incumbent=best)
-            states += s.states
-            cancelled = s.cancelled
-            if s.best_casts < len(best):
-                best, found = s.best, s.found_at
-            if finished and s.exhaustive:
-                optimal = True
-                break
-            if not finished:
-                break           # a larger cap would be slower still
-        if optimal:
-            break
-    return best, states, found, optimal, cancelled
+        if not cancelled:
+            optimal, cancelled = prove(0.4, once=True)
+    return best, states, found, optimal, cancelled, lower_bound
 
 
 def _spread(seq):

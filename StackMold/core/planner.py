@@ -994,18 +994,22 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
     else:
         base = None
         best = None
-    # stronger proven bounds (bounds.py), from the same budget
-    t_bound = time.perf_counter()
-    lb0, _ = _bounds.root_bound(rel, lb0, min(2.0, 0.1 * T, max(0.0, left())),
-                                upper=len(base) if base else None, step_limit=max(0.25, 0.06 * T))
-    # that time comes out of the whole-instance search's share, not the re-planning's
-    t_bound = time.perf_counter() - t_bound
+    # the cheap proven bounds (bounds.py) now; the slot-model MIP only if
+    # the first search and a short proof attempt leave a gap (it costs half
+    # a second of SciPy import alone, and most plans are settled without it)
+    lb0, _ = _bounds.root_bound(rel, lb0, 0.0, upper=len(base) if base else None)
+    mip_time = min(2.0, 0.1 * T, max(0.0, left()))
+
+    def stronger_bound(upper):
+        got, _ = _bounds.root_bound(rel, lb0, min(mip_time, max(0.0, left())), upper=upper,
+                                    step_limit=max(0.25, 0.06 * T))
+        return got
+
     if rel.n and (best is None or len(best) > lb0):
         if complete:
             # the whole instance first: proves the optimum on small and
-            # medium instances
-            # the bound's time came out of this search's share
-            s = _lns.BudgetSearch(rel, time.perf_counter() + max(0.0, _lns.first_search_time(left() + t_bound) - t_bound),
+            # medium instances; the MIP's time comes out of its share
+            s = _lns.BudgetSearch(rel, time.perf_counter() + max(0.0, _lns.first_search_time(left()) - mip_time),
                                   progress, complete=True)
             s.target = lb0
             finished = s.run(incumbent=base)
@@ -1034,7 +1038,8 @@ def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability
             # then, until the time is up (or the bound is met), re-plan
             # windows of the best sequence (core/lns.py) and try to prove
             # it optimal by the whole search again with a tighter bound
-            better, st, at, optimal, cancelled = _lns.improve_until(rel, best, deadline, lb0, seed, progress)
+            better, st, at, optimal, cancelled, lb0 = _lns.improve_until(
+                rel, best, deadline, lb0, seed, progress, stronger_bound=stronger_bound)
             states += st
             if len(better) < len(best):
                 best = better

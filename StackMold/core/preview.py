@@ -142,7 +142,8 @@ def deviation(layered, high_fidelity=(), points=None):
         row = []
         for mat in mats:
             polys = [e.polygon for e in layer.elements if e.material == mat]
-            g = unary_union(polys) if polys else None
+            # one piece (most layers) needs no union
+            g = (polys[0] if len(polys) == 1 else unary_union(polys)) if polys else None
             if g is not None:
                 shapely.prepare(g)
             row.append(g)
@@ -153,21 +154,31 @@ def deviation(layered, high_fidelity=(), points=None):
     for k in range(n + 1):
         below = regions[k - 1] if k > 0 else [None] * len(mats)
         above = regions[k] if k < n else [None] * len(mats)
-        parts = [shapely.symmetric_difference(a or empty, b or empty) for a, b in zip(below, above)]
-        g = unary_union([p for p in parts if not p.is_empty]) if parts else empty
+        parts = [p for p in (shapely.symmetric_difference(a or empty, b or empty) for a, b in zip(below, above))
+                 if not p.is_empty]
+        g = (parts[0] if len(parts) == 1 else unary_union(parts)) if parts else empty
         steps.append(None if g.is_empty else g)
     z0 = np.array([l.z0 for l in inst.layers])
     z1 = np.array([l.z1 for l in inst.layers])
+
+    outlines = {}
+
+    def outline(k):
+        # the layer's material boundaries, once per layer (dist runs twice)
+        if k not in outlines:
+            bounds = [g.boundary for g in regions[k] if g is not None and not g.is_empty]
+            outlines[k] = None if not bounds else bounds[0] if len(bounds) == 1 else unary_union(bounds)
+        return outlines[k]
 
     def dist(k_of, Q):
         d = np.full(len(Q), np.inf)
         for k in np.unique(k_of):
             sel = np.nonzero(k_of == k)[0]
             x, y, z = Q[sel, 0], Q[sel, 1], Q[sel, 2]
-            bounds = [g.boundary for g in regions[k] if g is not None and not g.is_empty]
+            line = outline(k)
             dk = np.full(len(sel), np.inf)
-            if bounds:
-                dk = shapely.distance(unary_union(bounds), shapely.points(x, y))
+            if line is not None:
+                dk = shapely.distance(line, shapely.points(x, y))
             # Below the first / above the last layer the point is off the stack.
             dk = dk + np.maximum(z0[k] - z, 0.0) + np.maximum(z - z1[k], 0.0)
             pts = shapely.points(x, y)
