@@ -202,8 +202,10 @@ def regularise_layer(regions, width, eps_area, grid=None, record=None):
     out = [(m, g) for m, g in out if not g.is_empty]
     # the change, as the deviation measures it: how far the old surface (the
     # material boundaries) lies from the new one, where pieces changed
-    old_b = _union([g.boundary for _, g in regions])
-    new_b = _union([g.boundary for _, g in out])
+    def outline(regs):
+        lines = [g.boundary for _, g in regs]
+        return lines[0] if len(lines) == 1 else _union(lines)    # one region: no noding needed
+    old_b, new_b = outline(regions), outline(out)
     worst, at = 0.0, None
     for piece in changed:
         near = old_b.intersection(piece.buffer(1e-4))

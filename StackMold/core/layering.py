@@ -645,7 +645,7 @@ def _regularise(all_regions, options):
             pieces = []
             new, (mm, xy) = castability.regularise_layer(snapped, w, options.eps_area, grid=1e3 * GRID,
                                                          record=pieces)
-        if xy is not None:
+        if xy is not None and len(new) > 1:
             # snapped one by one, neighbours may overlap by a rounding: the
             # regions partition the layer again on the grid
             part, taken = [], MultiPolygon()
@@ -810,7 +810,8 @@ def _regions(placed, sections, brushes, mesh_secs, zmids, options, used=None):
         parts = [None] * len(placed)
         for i in range(len(placed) - 1, -1, -1):
             parts[i] = _diff(polys[i], later)
-            later = _union([later, polys[i]]) if not polys[i].is_empty else later
+            if i and not polys[i].is_empty:     # the first part overrides none
+                later = _union([later, polys[i]])
         by_mat = {}
         for i, m in enumerate(placed):
             region = parts[i]
@@ -834,7 +835,8 @@ def _regions(placed, sections, brushes, mesh_secs, zmids, options, used=None):
             for mat, g in [(m.material, rest)] + painted:
                 if not g.is_empty:
                     by_mat.setdefault(mat, []).append(g)
-        regions.append([(mat, _union(gs)) for mat, gs in sorted(by_mat.items())])
+        # one piece of a material is already on the grid: no union for it
+        regions.append([(mat, gs[0] if len(gs) == 1 else _union(gs)) for mat, gs in sorted(by_mat.items())])
         exact.append(_exact_faces(placed, sections, polys, k, options) if want_faces else {})
     return n, regions, exact
 

@@ -283,7 +283,7 @@ def evaluate(models, brushes, components, options, direction, thickness, sources
     is the best so far, and only then is it evaluated fully (_exactly), or,
     given a list `keep`, its (layered, plan, options) are put there for the
     caller to finish. Without `best_key` a screened candidate is left screened."""
-    from . import pipeline, planner
+    from . import pipeline, planner, bounds
     from .relations import Relations
     t0 = time.perf_counter()
     ev = Evaluation(tuple(direction), float(thickness), tuple(sources))
@@ -296,16 +296,18 @@ def evaluate(models, brushes, components, options, direction, thickness, sources
         ev.sheets = len(inst.layers)
         ev.stack_height_mm = ev.sheets * inst.sheet_thickness
         best = _read(best_casts)
+        rel = Relations(inst)        # built once: the bound and the planner share it
         if best is not None:
-            # the bound alone first (the planner computes it again): no plan when it cannot win
-            rel = Relations(inst)
-            ev.lower_bound = planner.Search(rel, time.perf_counter() + opts.time_limit).lower_bound(0)
+            # the cheap proven bounds first: no plan when they cannot win
+            ev.lower_bound, _ = bounds.root_bound(
+                rel, planner.Search(rel, time.perf_counter() + opts.time_limit).lower_bound(0), 0.0)
         if best is not None and ev.lower_bound > best:
             ev.pruned = True
         else:
             plan_ = planner.plan(inst, time_limit=opts.time_limit, seed=opts.seed,
                                  castability={k: getattr(opts, k) for k in pipeline.THRESHOLDS},
-                                 vent_diameter=opts.vent_diameter, spillage=opts.spillage, annotate=not screen)
+                                 vent_diameter=opts.vent_diameter, spillage=opts.spillage, annotate=not screen,
+                                 relations=rel)
             if not screen:
                 ev.problems = len(plan_.summary.get("castability_problems", ()))
             _figures(ev, layered, plan_, samples)

@@ -960,16 +960,18 @@ def _write_reserve(rel, T):
 
 
 def plan(instance, time_limit=10.0, progress=_progress.NULL, seed=0, castability=None,
-         vent_diameter=3.0, spillage=0.15, annotate=True):
+         vent_diameter=3.0, spillage=0.15, annotate=True, relations=None):
     """-> model.Plan: the fewest-cast buildup found within `time_limit`
     seconds (proven minimal when summary.optimal), never "no plan".
     The clock starts here: building the relations, the search and writing
-    the steps all come out of the same budget."""
+    the steps all come out of the same budget. `relations`: the instance's
+    Relations when the caller has built them already (the planner sets
+    their castability thresholds)."""
     t0 = time.perf_counter()
     T = max(0.0, float(time_limit))
     end = t0 + T
     progress.stage("planning")
-    rel = Relations(instance)
+    rel = relations if relations is not None else Relations(instance)
     th = _castability.thresholds(castability)
     rel.set_castability(th)
     # the search stops early enough for grouping the cures and writing the steps
