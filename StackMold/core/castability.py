@@ -145,7 +145,7 @@ def regularise_layer(regions, width, eps_area, grid=None, record=None):
         # pieces of a difference beyond floating noise
         return [p for p in _polys(geom) if p.area > eps_area]
 
-    cav = _union([g for _, g in regions])
+    cav = regions[0][1] if len(regions) == 1 else _union([g for _, g in regions])
     opened = opening(cav, width)
     reg = closing(opened, width)
     # a sheet island smaller than (2 min_feature)^2 is too small to cut, place

@@ -183,10 +183,14 @@ def model_directions(models):
     return out
 
 
-def candidates(models, sphere=0, given=None):
-    """[(unit direction, (sources...))], near-duplicates merged."""
+def candidates(models, sphere=0, given=None, kinds=None):
+    """[(unit direction, (sources...))], near-duplicates merged. `kinds`:
+    the sources to draw on ("grid", "principal", "face", "sphere"; default
+    all); the given direction is always one."""
     raw = [(d, "grid") for d in grid_directions()] + model_directions(models)
     raw += [(d, "sphere") for d in fibonacci_sphere(sphere)]
+    if kinds is not None:
+        raw = [(d, src) for d, src in raw if src in set(kinds)]
     if given is not None:
         raw.insert(0, (given, "given"))
     cos_same = math.cos(math.radians(SAME_DIRECTION_DEG))
@@ -487,7 +491,7 @@ def resolve_brushes(models, brushes):
 
 def advise(models, brushes=(), components=(), options=None, thicknesses=None, sphere=0, jobs=None,
            prefer="balanced", time_limit=None, prune=True, given=None, progress=NULL, screen=True,
-           samples=DEVIATION_SAMPLES):
+           samples=DEVIATION_SAMPLES, kinds=None):
     """-> Advice: every candidate direction x thickness, ranked.
 
     `time_limit`: the planner's per candidate (default: the options' own,
@@ -497,7 +501,8 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
     and evaluate fully only each candidate that is the best so far when it
     is done, so the best's figures are exact; `screen=False` evaluates
     every candidate fully (the reference the screening is measured against).
-    `samples`: surface points the ranking compares deviations on."""
+    `samples`: surface points the ranking compares deviations on.
+    `kinds`: which candidate sources to try (see candidates; default all)."""
     from .options import Options
     if prefer not in PREFER_WEIGHT_H_PER_MM:
         raise ParameterError(f"--prefer '{prefer}' is not one of {', '.join(PREFER_WEIGHT_H_PER_MM)}",
@@ -509,7 +514,7 @@ def advise(models, brushes=(), components=(), options=None, thicknesses=None, sp
     models = list(models)
     brushes = resolve_brushes(models, list(brushes))
     tl = min(options.time_limit, 2.0) if time_limit is None else float(time_limit)
-    dirs = candidates(models, sphere, given)
+    dirs = candidates(models, sphere, given, kinds)
     items = [(i, d, t, s) for i, (t, (d, s)) in enumerate((t, ds) for t in thicknesses for ds in dirs)]
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(items)))
     t0 = time.perf_counter()

@@ -13,7 +13,8 @@ the same order.
 
     .venv/bin/python tests/benchmarks/bench_orient.py              # every model and example
     .venv/bin/python tests/benchmarks/bench_orient.py bunny        # some (names or file stems)
-    .venv/bin/python tests/benchmarks/bench_orient.py --target     # the time target only: bunny, 1 material
+    .venv/bin/python tests/benchmarks/bench_orient.py --target     # the time target only: bunny, 1 material,
+                                                                   # the 26 grid directions (then all 32 candidates)
 
 Models smaller than 60 mm are scaled to 100 mm (mesh files carry no units),
 as bench_real_models does (the bunny x1000: about 155 mm); each model is cast in its own up direction
@@ -100,12 +101,13 @@ def same_ranking(adv, ref):
     return "yes" if len(planned) == len(order) else "no: candidates differ"
 
 
-def run(name, models, opts, given, mats, brushes, full=True):
-    adv = orient.advise(models, brushes, options=opts, jobs=2, given=given)
+def run(name, models, opts, given, mats, brushes, full=True, kinds=None):
+    adv = orient.advise(models, brushes, options=opts, jobs=2, given=given, kinds=kinds)
     row = dict(model=name, mats=mats, cands=len(adv.evaluations), advisor_s=adv.seconds, pruned=adv.pruned,
                casts=adv.best.casts, best=",".join(f"{x:+.2f}" for x in adv.best.direction))
     if not full:
-        ref = orient.advise(models, brushes, options=opts, jobs=2, given=given, prune=False, screen=False)
+        ref = orient.advise(models, brushes, options=opts, jobs=2, given=given, prune=False, screen=False,
+                            kinds=kinds)
         row.update(exhaustive_s=ref.seconds, same=same_ranking(adv, ref))
         return row
     one = orient.advise(models, brushes, options=opts, jobs=1, given=given)
@@ -147,15 +149,20 @@ def main(argv):
             continue
         paints = ((1, []),) if target else ((1, []), (2, [Brush(0, selectors.parse("top:30"), "silicone_red", 2.0)]))
         for mats, brushes in paints:
-            try:
-                r = run(name, models, opts, given, mats, brushes, full=not target)
-            except StackMoldError as exc:
-                print(f"{name:14} {mats:>4} no mold: {exc}", flush=True)
-                continue
-            print(line(r), flush=True)
-            if target:
-                print(f"target: {r['advisor_s']:.2f} s against {TARGET_S:g} s "
-                      f"({'met' if r['advisor_s'] <= TARGET_S else 'not met'}), ranking as exhaustive: {r['same']}")
+            # the target: the 26 grid directions (the bunny's own up is one of them);
+            # then, for comparison, every default candidate (the grid and the principal axes)
+            for kinds in (("grid",), None) if target else (None,):
+                try:
+                    r = run(name, models, opts, given, mats, brushes, full=not target, kinds=kinds)
+                except StackMoldError as exc:
+                    print(f"{name:14} {mats:>4} no mold: {exc}", flush=True)
+                    continue
+                print(line(r), flush=True)
+                if target:
+                    what = "the 26 grid directions" if kinds else f"all {r['cands']} default candidates"
+                    verdict = f"({'met' if r['advisor_s'] <= TARGET_S else 'not met'}), " if kinds else "(not the target), "
+                    print(f"{what}: {r['advisor_s']:.2f} s against {TARGET_S:g} s {verdict}"
+                          f"ranking as exhaustive: {r['same']}", flush=True)
     print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}", flush=True)
 
 
