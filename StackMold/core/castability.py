@@ -81,7 +81,17 @@ def opening(geom, width):
     g = geom.buffer(-r, **MITRE)
     if g.is_empty:
         return g
-    return g.buffer(r, **MITRE).intersection(geom)
+    out = g.buffer(r, **MITRE).intersection(geom)
+    # a mitre corner of the dilation can reach across a narrow gap into
+    # another part of geom; what it leaves there, cut off from the rest,
+    # is a sliver and no part of an opening (every piece of one holds a
+    # square of side 2r): such pieces go
+    pieces = _polys(out)
+    if any(p.area < 4.0 * width * width for p in pieces):
+        keep = [p for p in pieces if p.area >= 4.0 * width * width or not p.buffer(-0.9 * r, **MITRE).is_empty]
+        if len(keep) < len(pieces):
+            return MultiPolygon(keep)
+    return out
 
 
 def closing(geom, width):
