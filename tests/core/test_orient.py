@@ -203,3 +203,17 @@ def test_screened_ranking_picks_the_best_of_the_full_evaluation(tee_models, jobs
     assert b.max_deviation_mm == pytest.approx(ref.max_deviation_mm)
     assert b.mean_deviation_mm == pytest.approx(ref.mean_deviation_mm)
     assert b.max_deviation_mm >= b.sampled_deviation_mm
+
+
+def test_manual_says_when_a_row_other_than_the_best_was_picked():
+    from types import SimpleNamespace
+    from StackMold.core.fabrication import manual
+    plan = SimpleNamespace(extra={})
+    o = {"chosen": [1.0, 0.0, 0.0], "casts": 3, "cures": 2, "candidates": 26, "rank": 1, "best_casts": 3,
+         "plus_z_casts": 7, "plus_z_planned": True}
+    best = " ".join(manual._orientation_section(plan, {"orientation": o}))
+    assert "chosen automatically: 1,0,0, 3 casts, 2 cures (the best of 26 candidates)" in best
+    second = " ".join(manual._orientation_section(plan, {"orientation": dict(o, rank=2, casts=4, best_casts=3)}))
+    assert "chosen automatically" not in second and "the best of" not in second
+    assert "picked from the cast-direction advisor&#x27;s table: 1,0,0, 4 casts, 2 cures (number 2 of 26 " \
+           "candidates; the first needs 3 casts)" in second.replace("&#39;", "&#x27;")

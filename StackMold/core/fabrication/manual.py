@@ -582,8 +582,16 @@ def _orientation_section(plan, report):
         return []
     d = ",".join(f"{x:g}" for x in (round(v, 3) + 0.0 for v in o["chosen"]))
     casts = o["casts"]
-    text = (f"Cast direction chosen automatically: {d}, {casts} cast{'s' if casts != 1 else ''}, "
-            f"{o['cures']} cure{'s' if o['cures'] != 1 else ''} (the best of {o['candidates']} candidates)")
+    figures = f"{casts} cast{'s' if casts != 1 else ''}, {o['cures']} cure{'s' if o['cures'] != 1 else ''}"
+    rank = o.get("rank", 1)
+    if rank == 1:
+        text = f"Cast direction chosen automatically: {d}, {figures} (the best of {o['candidates']} candidates)"
+    else:
+        # a row of the advisor's table other than the first was picked
+        best = o.get("best_casts")
+        text = (f"Cast direction picked from the cast-direction advisor's table: {d}, {figures} "
+                f"(number {rank} of {o['candidates']} candidates"
+                + (f"; the first needs {best} cast{'s' if best != 1 else ''}" if best is not None else "") + ")")
     z = o.get("plus_z_casts")
     if z is not None:
         text += f"; +Z would need {'' if o.get('plus_z_planned', True) else 'at least '}{z}"
