@@ -31,22 +31,18 @@ LIFT = 0.05         # mm the copied surface sits above the true one under a lip
 def _fused_groups(pieces):
     """Pieces fused where their boxes touch (the prisms of two layers meet
     on a face); apart ones stay as they are."""
+    from ..model import linked_groups
     boxes = [S.bbox(p) for p in pieces]
-    group = list(range(len(pieces)))
 
-    def find(i):
-        while group[i] != i:
-            group[i] = group[group[i]]
-            i = group[i]
-        return i
-    for i in range(len(pieces)):
-        for j in range(i + 1, len(pieces)):
-            a, b = boxes[i], boxes[j]
-            if all(min(a[k + 3], b[k + 3]) - max(a[k], b[k]) > -1e-6 for k in range(3)):
-                group[find(i)] = find(j)
+    def touching():
+        for i in range(len(pieces)):
+            for j in range(i + 1, len(pieces)):
+                a, b = boxes[i], boxes[j]
+                if all(min(a[k + 3], b[k + 3]) - max(a[k], b[k]) > -1e-6 for k in range(3)):
+                    yield i, j
     out = []
-    for r in sorted({find(i) for i in range(len(pieces))}):
-        members = [pieces[i] for i in range(len(pieces)) if find(i) == r]
+    for ids in linked_groups(len(pieces), touching()):
+        members = [pieces[i] for i in ids]
         out.extend(S.solids_of(S.unify(S.fuse(members))) if len(members) > 1 else members)
     return out
 
