@@ -43,6 +43,18 @@ FIT_TOL = 1e-3
 # Ceiling left unvented below this area (mm^2) is rounding, not a trapped bubble.
 VENT_AREA_TOL = 0.05
 MITRE = {"join_style": "mitre", "mitre_limit": 5.0}
+# The polygon grid (mm) layering snaps every set operation to.
+SNAP_GRID = 1e-6
+
+
+def _gave_back(result, geom):
+    """Is `result`, geom eroded and dilated (or dilated and eroded) by the
+    same distance, geom again vertex for vertex once rounded to the polygon
+    grid? Where nothing is narrower than the distance the buffers give back
+    the sections' own vertices a few 1e-12 mm off: on the grid they are the
+    same again, and this test is far cheaper than the overlay it saves."""
+    a = shapely.set_precision(result, SNAP_GRID, mode="pointwise")
+    return bool(shapely.equals_exact(shapely.normalize(_mp(a)), shapely.normalize(_mp(geom)), 0.0))
 
 
 def thresholds(source=None):
@@ -81,7 +93,10 @@ def opening(geom, width):
     g = geom.buffer(-r, **MITRE)
     if g.is_empty:
         return g
-    out = g.buffer(r, **MITRE).intersection(geom)
+    g = g.buffer(r, **MITRE)
+    # nothing narrower than width (most sections): the opening is geom
+    # itself (the same object: regularise_layer relies on it)
+    out = geom if _gave_back(g, geom) else g.intersection(geom)
     # a mitre corner of the dilation can reach across a narrow gap into
     # another part of geom; what it leaves there, cut off from the rest,
     # is a sliver and no part of an opening (every piece of one holds a
@@ -99,7 +114,10 @@ def closing(geom, width):
     if width <= 0 or geom.is_empty:
         return geom
     r = 0.5 * width
-    return geom.buffer(r, **MITRE).buffer(-r, **MITRE).union(geom)
+    g = geom.buffer(r, **MITRE).buffer(-r, **MITRE)
+    # no gap narrower than width (most sections): the closing is geom
+    # itself (the same object: regularise_layer relies on it)
+    return geom if _gave_back(g, geom) else g.union(geom)
 
 
 def narrow(poly, width):
@@ -169,8 +187,11 @@ def regularise_layer(regions, width, eps_area, grid=None, record=None):
     if cav.area - opened.area <= eps_area and reg.area - opened.area <= eps_area:
         removed, added = [], []
     else:
-        removed = significant(cav.difference(reg))
-        added = significant(reg.difference(cav))
+        # an opening or closing that gave back its input (the same object,
+        # see opening and closing) took nothing away or added nothing: the
+        # closing never shrinks, the opening never grows, so one overlay goes
+        removed = [] if opened is cav else significant(cav.difference(reg))
+        added = [] if reg is opened else significant(reg.difference(cav))
     regs = {m: _mp(g) for m, g in regions}
     changed = []
     if removed:
@@ -306,7 +327,17 @@ def has_disc(region, diameter):
     if diameter <= 0:
         return region.area > 0
     r = 0.5 * diameter - FIT_TOL
-    return r <= 0 or not region.buffer(-r, quad_segs=8).is_empty
+    if r <= 0:
+        return True
+    # the test below erodes by a 32-gon of radius r: no region of less area holds it
+    if region.area < 16.0 * r * r * math.sin(math.pi / 16.0):
+        return False
+    # a whole disc around a point of the region fits in the 32-gon's test too
+    # (most compartments: no erosion needed)
+    for p in _polys(region):
+        if p.area >= 3.0 * r * r and p.boundary.distance(p.representative_point()) >= r:
+            return True
+    return not region.buffer(-r, quad_segs=8).is_empty
 
 
 def pour_spot(opened, free, diameter, thin=False):
