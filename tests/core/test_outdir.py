@@ -12,6 +12,7 @@ import time
 
 import pytest
 
+import signals_default  # tests/core is on sys.path
 from StackMold import cli
 from StackMold.core import outdir
 from StackMold.core.outdir import OutputError
@@ -268,15 +269,6 @@ def test_plan_json_never_overwrites_its_input(tmp_path, capsys):
 
 # ------------------------------------------------------------------ concurrency and signals
 
-def _default_signals():
-    # a suite started under nohup passes SIGHUP ignored to its children, and
-    # the CLI keeps a signal ignored that its caller ignores: the build under
-    # test gets the dispositions of an ordinary shell
-    for name in ("SIGINT", "SIGTERM", "SIGHUP"):
-        if hasattr(signal, name):
-            signal.signal(getattr(signal, name), signal.SIG_DFL)
-
-
 def _cli(out, hold=None, extra=()):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([ROOT, os.environ.get("PYTHONPATH", "")]))
     if hold:
@@ -284,7 +276,7 @@ def _cli(out, hold=None, extra=()):
     return subprocess.Popen([sys.executable, "-m", "StackMold", "build", "--example", "four-layer-ab",
                              "--out", str(out), *extra], cwd=str(out.parent), env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=_default_signals if os.name == "posix" else None)
+                            preexec_fn=signals_default.PREEXEC)
 
 
 def _staging(out):

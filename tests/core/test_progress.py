@@ -12,6 +12,7 @@ import time
 
 import pytest
 
+import signals_default  # tests/core is on sys.path
 from StackMold.core import examples, layering
 from StackMold.core.progress import Cancelled, Progress, TerminalProgress
 
@@ -161,7 +162,8 @@ def test_ctrl_c_names_the_stage_it_stopped(tmp_path):
     env = dict(_env(), STACKMOLD_TEST_SLOW_OUTPUT="30")
     proc = subprocess.Popen([sys.executable, "-m", "StackMold", "build", "--example", "four-layer-ab",
                              "--out", str(out)], cwd=str(tmp_path), env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=signals_default.PREEXEC)
     t0 = time.monotonic()
     while not (out.is_dir() and any(n.endswith(".tmp") for n in os.listdir(out))):
         assert proc.poll() is None, proc.stderr.read()
