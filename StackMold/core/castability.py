@@ -43,7 +43,7 @@ FIT_TOL = 1e-3
 # Ceiling left unvented below this area (mm^2) is rounding, not a trapped bubble.
 VENT_AREA_TOL = 0.05
 MITRE = {"join_style": "mitre", "mitre_limit": 5.0}
-# The polygon grid (mm) layering snaps every set operation to.
+# The polygon grid (mm) layering snaps every set operation to (layering.GRID).
 SNAP_GRID = 1e-6
 
 

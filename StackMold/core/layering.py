@@ -40,7 +40,7 @@ from .materials import MaterialLibrary
 from .model import Component, Element, Instance, Layer, Layered, polygons
 from .progress import NULL, Cancelled
 
-GRID = 1e-6            # mm: the polygon grid of all set operations
+GRID = castability.SNAP_GRID   # mm: the polygon grid of all set operations (declared once, in castability)
 PIN_WIDTH = 4.0        # mm: the narrowest sheet piece a dowel pin goes through (2 mm pin, 1 mm each side)
 MAX_LAYERS = 2000      # more layers than this needs force=True (a typo in the thickness, mostly)
 DEFAULT_DISSOLVABLE = "beeswax"
